@@ -1,0 +1,7 @@
+"""K11 PDM testbed core library (ROS-free).
+
+Modules:
+    faults         the fault catalogue (stable fault ids, units, ranges)
+    types          plain data types mirroring k11_msgs (SensorReading, ...)
+    sensor_faults  sensor fault substitution shared by simulator and bridge
+"""
