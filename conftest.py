@@ -29,3 +29,117 @@ def ros_domain_id(monkeypatch):
     monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     return domain
+
+
+# --------------------------------------------------------------------------
+# Graph-test helpers: real node processes and an in-test rclpy node.
+# --------------------------------------------------------------------------
+import signal  # noqa: E402
+import subprocess  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+INSTALL = os.path.join(ROOT, 'install')
+
+
+def node_executable(package, executable):
+    path = os.path.join(INSTALL, package, 'lib', package, executable)
+    if not os.access(path, os.X_OK):
+        raise FileNotFoundError(f'{path} is not built: run ./k11 setup')
+    return path
+
+
+class NodeProcess:
+    """A node executable started in its own process, its log kept in a file."""
+
+    def __init__(self, package, executable, parameters=None, args=(), params_file=None):
+        cmd = [node_executable(package, executable), *args, '--ros-args']
+        if params_file:
+            cmd += ['--params-file', params_file]
+        for name, value in (parameters or {}).items():
+            if isinstance(value, bool):
+                value = 'true' if value else 'false'
+            cmd += ['-p', f'{name}:={value}']
+        self.log = tempfile.NamedTemporaryFile(
+            'w+', prefix=f'{package}-{executable}-', suffix='.log', delete=False)
+        self.cmd = cmd
+        self.proc = subprocess.Popen(cmd, stdout=self.log, stderr=subprocess.STDOUT,
+                                     env=dict(os.environ))
+
+    def output(self):
+        self.log.flush()
+        with open(self.log.name, encoding='utf-8', errors='replace') as handle:
+            return handle.read()
+
+    def stop(self, timeout_s=10.0):
+        """SIGINT, as Ctrl-C would; returns the exit code."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        return self.proc.returncode
+
+
+@pytest.fixture
+def start_node(ros_domain_id):
+    """start_node(package, executable, parameters) -> NodeProcess; all stopped at teardown."""
+    started = []
+
+    def start(package, executable, parameters=None, args=(), params_file=None):
+        proc = NodeProcess(package, executable, parameters, args, params_file)
+        started.append(proc)
+        return proc
+
+    yield start
+    for proc in started:
+        proc.stop()
+
+
+class TestNode:
+    """An rclpy node inside the test process, on the test's own domain."""
+
+    def __init__(self, domain_id, name='k11_test_probe'):
+        import rclpy
+        import rclpy.executors
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, predicate, timeout_s=20.0):
+        deadline = time.monotonic() + timeout_s
+        while not predicate() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.02)
+        return predicate()
+
+    def spin_for(self, seconds):
+        self.spin_until(lambda: False, timeout_s=seconds)
+
+    def collect(self, msg_type, topic, qos):
+        received = []
+        self.node.create_subscription(msg_type, topic, received.append, qos)
+        return received
+
+    def call(self, srv_type, name, request, timeout_s=20.0):
+        client = self.node.create_client(srv_type, name)
+        assert client.wait_for_service(timeout_sec=timeout_s), f'service {name} not available'
+        future = client.call_async(request)
+        assert self.spin_until(future.done, timeout_s), f'service {name} did not answer'
+        return future.result()
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def probe(ros_domain_id):
+    node = TestNode(ros_domain_id)
+    yield node
+    node.close()

@@ -82,6 +82,8 @@ fi
 # --- 3. colcon build --------------------------------------------------------------
 PACKAGES=(src/k11_core k11_msgs)
 for pkg in k11_sim k11_hw k11_dx k11_px k11_dm k11_lc; do
+  # K11_SKIP_PACKAGES="k11_hw ..." leaves a package under construction out.
+  case " ${K11_SKIP_PACKAGES:-} " in *" $pkg "*) continue;; esac
   [ -f "$K11_ROOT/$pkg/package.xml" ] && PACKAGES+=("$pkg")
 done
 BUILD_STAMP="$K11_ROOT/install/.k11-build-stamp"

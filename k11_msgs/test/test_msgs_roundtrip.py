@@ -7,13 +7,10 @@ what was sent. Both services are called across the same boundary.
 import os
 import subprocess
 import sys
-import time
 
 import pytest
 
-import rclpy  # noqa: E402  (fails loudly when the workspace is not sourced)
-import rclpy.executors  # noqa: E402
-from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy  # noqa: E402
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 
 sys.path.insert(0, os.path.dirname(__file__))
 from msg_tools import (MESSAGE_TYPES, SERVICE_TYPES, fill, isclose_tree,  # noqa: E402
@@ -35,28 +32,8 @@ def peer(ros_domain_id):
     proc.wait(timeout=10)
 
 
-@pytest.fixture
-def node(ros_domain_id):
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=ros_domain_id)
-    node = rclpy.create_node('k11_msgs_roundtrip_test', context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    yield node, executor
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.try_shutdown(context=context)
-
-
-def spin_until(executor, predicate, timeout_s=15.0):
-    deadline = time.monotonic() + timeout_s
-    while not predicate() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
-    return predicate()
-
-
-def test_every_message_type_round_trips(peer, node):
-    node, executor = node
+def test_every_message_type_round_trips(peer, probe):
+    node = probe.node
     failures = []
     for name in MESSAGE_TYPES:
         cls = message_class(name)
@@ -64,10 +41,10 @@ def test_every_message_type_round_trips(peer, node):
         received = []
         pub = node.create_publisher(cls, f'/rt/{name}', QOS)
         sub = node.create_subscription(cls, f'/rt_echo/{name}', received.append, QOS)
-        assert spin_until(executor, lambda: pub.get_subscription_count() > 0
+        assert probe.spin_until(lambda: pub.get_subscription_count() > 0
                           and sub.get_publisher_count() > 0), f'{name}: peer never matched'
         pub.publish(sent)
-        if not spin_until(executor, lambda: received):
+        if not probe.spin_until(lambda: received):
             failures.append(f'{name}: no echo')
             continue
         if not isclose_tree(to_plain(sent), to_plain(received[0])):
@@ -78,8 +55,8 @@ def test_every_message_type_round_trips(peer, node):
     assert not failures, '\n'.join(failures)
 
 
-def test_services_cross_the_process_boundary(peer, node):
-    node, executor = node
+def test_services_cross_the_process_boundary(peer, probe):
+    node = probe.node
     InjectFault = service_class('InjectFault')
     ClearFaults = service_class('ClearFaults')
     assert set(SERVICE_TYPES) == {'InjectFault', 'ClearFaults'}
@@ -90,7 +67,7 @@ def test_services_cross_the_process_boundary(peer, node):
                                   onset_time_s=50.0, progression=InjectFault.Request.PROGRESSIVE,
                                   growth_rate_per_s=0.25)
     future = client.call_async(request)
-    assert spin_until(executor, future.done)
+    assert probe.spin_until(future.done)
     response = future.result()
     assert response.success and response.injection_id == 4242
     assert response.message == 'motor_friction:BL|10.0|50.0|1|0.25'
@@ -98,6 +75,6 @@ def test_services_cross_the_process_boundary(peer, node):
     client = node.create_client(ClearFaults, '/rt/ClearFaults')
     assert client.wait_for_service(timeout_sec=15.0)
     future = client.call_async(ClearFaults.Request(fault_id='parasitic_load'))
-    assert spin_until(executor, future.done)
+    assert probe.spin_until(future.done)
     assert future.result().cleared_count == len('parasitic_load')
     assert future.result().message == 'parasitic_load'

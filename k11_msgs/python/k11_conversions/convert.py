@@ -1,0 +1,83 @@
+"""k11_core plain types <-> k11_msgs messages (field names match one to one)."""
+import math
+from typing import Iterable
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from k11_core.types import ARRAY_FIELDS, SCALAR_FIELDS, SensorReading
+from k11_msgs.msg import ActiveFault, EolEvent, GroundTruth, Sensors, WheelCommand
+
+
+def seconds_to_time(t_s: float) -> Time:
+    """Seconds (>= 0) -> builtin_interfaces/Time; NaN or negative -> zero time."""
+    if not math.isfinite(t_s) or t_s <= 0.0:
+        return Time()
+    sec = int(t_s)
+    nanosec = int(round((t_s - sec) * 1e9))
+    if nanosec >= 1_000_000_000:
+        sec, nanosec = sec + 1, nanosec - 1_000_000_000
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def time_to_seconds(stamp: Time) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def sensors_to_msg(reading: SensorReading, frame_id: str = 'base_link') -> Sensors:
+    msg = Sensors()
+    msg.header.stamp = seconds_to_time(reading.stamp_s)
+    msg.header.frame_id = frame_id
+    for name in SCALAR_FIELDS:
+        setattr(msg, name, float(getattr(reading, name)))
+    for name in ARRAY_FIELDS:
+        setattr(msg, name, np.asarray(getattr(reading, name), dtype=float))
+    return msg
+
+
+def msg_to_sensors(msg: Sensors) -> SensorReading:
+    reading = SensorReading(stamp_s=time_to_seconds(msg.header.stamp))
+    for name in SCALAR_FIELDS:
+        setattr(reading, name, float(getattr(msg, name)))
+    for name in ARRAY_FIELDS:
+        setattr(reading, name, np.array(getattr(msg, name), dtype=float))
+    return reading
+
+
+def wheel_command_msg(speeds_rad_s: Iterable[float], stamp_s: float, source: str) -> WheelCommand:
+    msg = WheelCommand()
+    msg.header.stamp = seconds_to_time(stamp_s)
+    msg.header.frame_id = 'base_link'
+    msg.wheel_speed_rad_s = np.asarray(list(speeds_rad_s), dtype=float)
+    msg.source = source
+    return msg
+
+
+_TRUTH_ARRAYS = ('wheel_speed_rad_s', 'winding_current_a', 'battery_side_current_a',
+                 'motor_voltage_v', 'winding_temp_degc', 'surface_temp_degc',
+                 'cell_voltage_v', 'cell_soc', 'cell_temp_degc', 'string_current_a')
+_TRUTH_SCALARS = ('x_m', 'y_m', 'theta_rad', 'v_m_s', 'omega_rad_s', 'bus_voltage_v',
+                  'bus_current_a', 'parasitic_current_a')
+
+
+def truth_to_msg(truth, faults_in_force=(), eol_events=()) -> GroundTruth:
+    """k11_core.rover.TruthState -> GroundTruth.
+
+    ``faults_in_force``: iterable of (FaultInjection, magnitude in force now);
+    ``eol_events``: iterable of k11_core.rover.EolEvent.
+    """
+    msg = GroundTruth()
+    msg.header.stamp = seconds_to_time(truth.t_s)
+    msg.header.frame_id = 'map'
+    for name in _TRUTH_SCALARS:
+        setattr(msg, name, float(getattr(truth, name)))
+    for name in _TRUTH_ARRAYS:
+        setattr(msg, name, np.asarray(getattr(truth, name), dtype=float))
+    for injection, magnitude in faults_in_force:
+        msg.active_faults.append(ActiveFault(
+            fault_id=injection.fault_id, magnitude=float(magnitude),
+            final_magnitude=float(injection.magnitude), onset_time_s=injection.onset_time_s,
+            progression=int(injection.progression)))
+    for event in eol_events:
+        msg.eol_events.append(EolEvent(event=event.name, time_s=float(event.t_s),
+                                       detail=event.detail))
+    return msg

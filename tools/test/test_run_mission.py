@@ -1,0 +1,42 @@
+"""The mission runner end to end: real sim + LC processes, a run folder with a picture."""
+import os
+import subprocess
+import sys
+
+import pytest
+
+from k11_core.report import RunRecord
+
+pytestmark = pytest.mark.graph
+RUNNER = os.path.join(os.path.dirname(__file__), '..', 'run_mission.py')
+
+
+def test_short_mission_leaves_a_complete_run_folder(tmp_path, ros_domain_id):
+    mission = tmp_path / 'short.yaml'
+    mission.write_text(
+        'name: short\ncruise_speed_m_s: 0.5\nstart: {id: 0, x_m: 0.0, y_m: 0.0}\n'
+        'waypoints:\n  - {id: 1, x_m: 15.0, y_m: 5.0, reward: 40}\n'
+        '  - {id: 2, x_m: 25.0, y_m: -10.0, reward: 60}\n')
+    out = tmp_path / 'run'
+    result = subprocess.run(
+        [sys.executable, RUNNER, '--mission', str(mission), '--out', str(out),
+         '--domain-id', str(ros_domain_id), '--max-sim-time', '600', '--wall-timeout', '240'],
+        capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert 'mission complete' in result.stdout, result.stdout
+    assert 'reward 100 of 100' in result.stdout
+    summary = (out / 'summary.txt').read_text()
+    assert 'mission complete' in summary
+    png = (out / 'mission.png').read_bytes()
+    assert png[:8] == b'\x89PNG\r\n\x1a\n'
+    record = RunRecord.load(str(out / 'run.npz'))
+    assert [wid for wid, _ in record.reached] == [1, 2]
+    assert record.samples.shape[0] > 20
+    assert (out / 'logs' / 'k11_sim.log').exists() and (out / 'logs' / 'k11_lc.log').exists()
+
+
+def test_unknown_scenario_is_refused_with_the_known_ones(ros_domain_id):
+    result = subprocess.run([sys.executable, RUNNER, '--scenario', 'no_such_scenario'],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode != 0
+    assert "unknown scenario 'no_such_scenario'" in result.stderr and 'nominal' in result.stderr
