@@ -33,12 +33,12 @@ from k11_conversions.convert import seconds_to_time, time_to_seconds
 from k11_core.mission import load_mission, shortest_open_tour, REFERENCE_MISSION_PATH
 from k11_core.report import RunRecord, plot_run, samples_row, summary_text
 from k11_core.rover import load_scenario
-from k11_msgs.msg import GroundTruth, MissionProgress, VehicleState, Waypoint, WaypointList
+from k11_core.rover.scenario import scenario_dir
+from k11_msgs.msg import GroundTruth, MissionProgress, Waypoint, WaypointList
+from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException
-from rclpy.parameter import Parameter
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SCENARIO_DIR = os.path.join(ROOT, 'src', 'k11_core', 'k11_core', 'data', 'scenarios')
 
 
 def parse_args(argv):
@@ -66,10 +66,10 @@ def parse_args(argv):
 def scenario_path(name_or_path):
     if os.path.isfile(name_or_path):
         return os.path.abspath(name_or_path)
-    candidate = os.path.join(SCENARIO_DIR, f'{name_or_path}.yaml')
+    candidate = os.path.join(scenario_dir(), f'{name_or_path}.yaml')
     if os.path.isfile(candidate):
         return candidate
-    known = sorted(f[:-5] for f in os.listdir(SCENARIO_DIR) if f.endswith('.yaml'))
+    known = sorted(f[:-5] for f in os.listdir(scenario_dir()) if f.endswith('.yaml'))
     raise SystemExit(f"unknown scenario '{name_or_path}': not a file, and not one of {known}")
 
 
@@ -105,13 +105,17 @@ class Recorder:
         self.truth = None
         node.create_subscription(GroundTruth, topics.GROUND_TRUTH, self.on_truth,
                                  topics.STREAM_QOS)
-        node.create_subscription(VehicleState, topics.VEHICLE_STATE, self.on_state,
-                                 topics.STREAM_QOS)
+        # The estimate from the controller's decimated odometry mirror, not the
+        # 20 Hz VehicleState stream: the recorder only needs it at the truth rate.
+        node.create_subscription(Odometry, topics.STD_ODOM_ESTIMATE, self.on_state,
+                                 topics.MIRROR_QOS)
         node.create_subscription(MissionProgress, topics.MISSION_PROGRESS, self.on_progress,
                                  topics.LATCHED_QOS)
 
     def on_state(self, msg):
-        self.estimate = msg
+        q = msg.pose.pose.orientation
+        self.estimate = (msg.pose.pose.position.x, msg.pose.pose.position.y,
+                         2.0 * math.atan2(q.z, q.w))
 
     def on_progress(self, msg):
         self.progress = msg
@@ -125,8 +129,8 @@ class Recorder:
         values = {
             't_s': time_to_seconds(msg.header.stamp), 'x_m': msg.x_m, 'y_m': msg.y_m,
             'theta_rad': msg.theta_rad, 'v_m_s': msg.v_m_s,
-            'est_x_m': est.x_m if est else math.nan, 'est_y_m': est.y_m if est else math.nan,
-            'est_theta_rad': est.theta_rad if est else math.nan,
+            'est_x_m': est[0] if est else math.nan, 'est_y_m': est[1] if est else math.nan,
+            'est_theta_rad': est[2] if est else math.nan,
             'bus_voltage_v': msg.bus_voltage_v,
             'min_cell_voltage_v': float(np.min(msg.cell_voltage_v)),
             'soc_a': float(np.mean(msg.cell_soc[:half])),
@@ -186,8 +190,7 @@ def main(argv=None):
           f'run folder {out}', flush=True)
 
     rclpy.init(domain_id=args.domain_id)
-    node = rclpy.create_node('k11_mission_runner',
-                             parameter_overrides=[Parameter('use_sim_time', value=True)])
+    node = rclpy.create_node('k11_mission_runner')
     recorder = Recorder(node)
     pub_plan = node.create_publisher(WaypointList, topics.PLAN, topics.LATCHED_QOS)
     pub_goals = node.create_publisher(WaypointList, topics.MISSION_GOALS, topics.LATCHED_QOS)
@@ -196,7 +199,8 @@ def main(argv=None):
 
     processes = {
         'lc': start_process('k11_lc', 'lc_node', {
-            'use_sim_time': True, 'controller': args.controller}, log_dir, env),
+            'use_sim_time': True, 'controller': args.controller,
+            'odometry_period_s': 1.0}, log_dir, env),
         'sim': start_process('k11_sim', 'sim_node', {
             'scenario_file': scenario_file, 'time_mode': 'lockstep',
             'truth_rate_hz': 1.0, 'mirror_rate_hz': 1.0,

@@ -37,6 +37,8 @@ PARAMETERS = (
     Param('diagnoser', '', "Use only Diagnosis messages from this diagnoser; '' = any"),
     Param('progress_period_s', 1.0, 'Period of /k11/mission_progress besides reached events, s',
           (0.05, 60.0)),
+    Param('odometry_period_s', 0.0, 'Period of the /k11/std/odom mirror, s; 0 = every '
+          'Sensors message', (0.0, 60.0)),
 )
 
 _STATE = {'initialising': MissionProgress.STATE_IDLE, 'idle': MissionProgress.STATE_IDLE,
@@ -59,6 +61,7 @@ class LcNode(Node):
         self._plan_id = 0
         self._last_status = None
         self._last_progress_t = -math.inf
+        self._next_odom_t = -math.inf
 
         self._pub_cmd = self.create_publisher(WheelCommand, topics.WHEEL_CMD,
                                               topics.COMMAND_QOS)
@@ -144,8 +147,11 @@ class LcNode(Node):
             state.header.frame_id = 'map'
             state.covariance = np.asarray(pose.covariance, dtype=float).reshape(25)
             self._pub_state.publish(state)
+        if pose is not None and stamp_s >= self._next_odom_t - 1e-9:
+            self._next_odom_t = stamp_s + self._cfg['odometry_period_s']
             odom = Odometry()
-            odom.header = state.header
+            odom.header.stamp = seconds_to_time(stamp_s)
+            odom.header.frame_id = 'map'
             odom.child_frame_id = 'base_link'
             odom.pose.pose.position.x = pose.x_m
             odom.pose.pose.position.y = pose.y_m

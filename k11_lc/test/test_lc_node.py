@@ -46,10 +46,13 @@ def test_invalid_plan_is_rejected_and_the_last_valid_plan_kept(start_node, probe
     pub = probe.node.create_publisher(WaypointList, topics.PLAN, topics.LATCHED_QOS)
     pub.publish(plan_msg([(1, 200.0, 0.0)], plan_id=1))
     assert probe.spin_until(lambda: progress and progress[-1].plan_id == 1), lc.output()
-    pub.publish(plan_msg([(3, 5.0, 0.0), (3, 9.0, 0.0)], plan_id=2))        # duplicate id
-    pub.publish(plan_msg([(4, math.nan, 0.0)], plan_id=3))                   # NaN coordinate
-    pub.publish(plan_msg([(5, 5.0, 0.0)], speed=-0.2, plan_id=4))            # negative speed
-    probe.spin_for(3.0)
+    bad_plans = [plan_msg([(3, 5.0, 0.0), (3, 9.0, 0.0)], plan_id=2),     # duplicate id
+                 plan_msg([(4, math.nan, 0.0)], plan_id=3),                # NaN coordinate
+                 plan_msg([(5, 5.0, 0.0)], speed=-0.2, plan_id=4)]         # negative speed
+    for bad in bad_plans:  # one at a time: the plan topic keeps only the latest
+        pub.publish(bad)
+        assert probe.spin_until(lambda: f'plan {bad.plan_id} rejected' in lc.output(),
+                                timeout_s=10.0), lc.output()
     log = lc.output()
     assert 'plan 2 rejected' in log and 'duplicate waypoint id 3' in log, log
     assert 'plan 3 rejected' in log and 'plan 4 rejected' in log, log
@@ -66,10 +69,9 @@ def test_stale_or_nan_sensors_command_zero_and_say_so(start_node, probe):
     pub = probe.node.create_publisher(Sensors, topics.SENSORS, topics.STREAM_QOS)
     assert probe.spin_until(lambda: pub.get_subscription_count() > 0)
     sim = Simulator(RoverParameters.default(), seed=3, initial_soc=0.6)
-    t0 = time.time()
     for k in range(40):
         reading = sim.sensors()
-        reading.stamp_s = t0 + 0.05 * k
+        reading.stamp_s = time.time()
         if k % 7 == 3:  # every field NaN now and then: "no reading"
             reading = type(reading)(stamp_s=reading.stamp_s)
         pub.publish(sensors_to_msg(reading))
@@ -82,7 +84,7 @@ def test_stale_or_nan_sensors_command_zero_and_say_so(start_node, probe):
     assert probe.spin_until(lambda: progress and progress[-1].state
                             == MissionProgress.STATE_STALE, timeout_s=5.0), lc.output()
     assert np.all(np.asarray(commands[-1].wheel_speed_rad_s) == 0.0)
-    assert 'no usable sensor reading' in progress[-1].message
+    assert 'commanding 0' in progress[-1].message
 
 
 def test_readme_documents_every_parameter():

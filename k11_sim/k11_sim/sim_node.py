@@ -37,7 +37,8 @@ from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSat
 
 
 PARAMETERS = (
-    Param('seed', 1, 'Seed of every random generator of the simulator', (0, 2**31 - 1)),
+    Param('seed', -1, 'Seed of every random generator of the simulator; -1 = the '
+          "scenario's seed (1 without a scenario)", (-1, 2**31 - 1)),
     Param('sensor_rate_hz', 20.0, 'Rate of /k11/sensors in simulated time, Hz', (1.0, 1000.0)),
     Param('time_mode', 'lockstep', 'How simulated time advances against wall time',
           choices=('lockstep', 'realtime', 'scaled')),
@@ -69,19 +70,22 @@ class SimNode(Node):
         super().__init__('k11_sim')
         cfg = declare_parameters(self, PARAMETERS)
         self._cfg = cfg
-        rover = load_rover_parameters(cfg['rover_parameters_file'])
-        self._rover = rover
         scenario = None
         if cfg['scenario_file']:
             try:
                 scenario = load_scenario(cfg['scenario_file'])
             except (OSError, ValueError) as exc:
                 raise ParameterError(f"scenario_file '{cfg['scenario_file']}': {exc}") from exc
+        # A scenario may carry parameter overrides of its own; the file goes on top.
+        rover = load_rover_parameters(cfg['rover_parameters_file'],
+                                      scenario.parameters if scenario is not None else None)
+        self._rover = rover
+        seed = cfg['seed'] if cfg['seed'] >= 0 else (scenario.seed if scenario else 1)
         initial_soc = cfg['initial_soc']
         if initial_soc < 0.0:
-            initial_soc = scenario.initial_soc if scenario is not None else 1.0
+            initial_soc = scenario.initial_soc if scenario is not None else rover.nominal_initial_soc
         self._dt_s = 1.0 / cfg['sensor_rate_hz']
-        self.sim = Simulator(rover, seed=cfg['seed'], initial_soc=initial_soc,
+        self.sim = Simulator(rover, seed=seed, initial_soc=initial_soc,
                              sensor_rate_hz=cfg['sensor_rate_hz'])
         for fault in (scenario.faults if scenario is not None else ()):
             self.sim.inject(fault)
@@ -89,6 +93,7 @@ class SimNode(Node):
         self._scenario_name = scenario.name if scenario is not None else 'nominal'
 
         self._command = np.zeros(4)
+        self._warned = {}
         self._command_stamp_s = -math.inf
         self._eol_reported = 0
         self._finished = False
@@ -127,16 +132,20 @@ class SimNode(Node):
         self._publish_outputs()
         self.get_logger().info(
             f"k11_sim up: scenario '{self._scenario_name}', {mode} at "
-            f"{cfg['sensor_rate_hz']:g} Hz, initial SOC {initial_soc:.3f}, seed {cfg['seed']}, "
-            f"{len(self.sim.active_fault_injections())} fault(s) scheduled")
+            f"{cfg['sensor_rate_hz']:g} Hz, initial SOC {initial_soc:.3f}, seed {seed}, "
+            f"{len(self.sim.faults)} fault(s) scheduled")
 
     # -- inputs ---------------------------------------------------------------
     def _on_wheel_command(self, msg: WheelCommand):
         command, reason = validate_wheel_command(msg.wheel_speed_rad_s,
                                                  self._rover.max_wheel_speed_rad_s)
         if reason:
-            self.get_logger().warning(f"wheel command from '{msg.source}': {reason}",
-                                      throttle_duration_sec=2.0)
+            # Each kind of bad command is logged, a repeated one at most every 2 s.
+            now = time.monotonic()
+            kind = reason.split(' ')[0]
+            if self._warned.get(kind, -math.inf) < now - 2.0:
+                self._warned[kind] = now
+                self.get_logger().warning(f"wheel command from '{msg.source}': {reason}")
         self._command = command
         self._command_stamp_s = time_to_seconds(msg.header.stamp)
         if self._cfg['time_mode'] == 'lockstep' and \
@@ -156,7 +165,7 @@ class SimNode(Node):
             self.get_logger().warning(f'inject_fault refused: {exc}')
             return response
         response.success = True
-        response.injection_id = len(self.sim.active_fault_injections())
+        response.injection_id = len(self.sim.faults)
         response.message = (f'{fault.fault_id} magnitude {fault.magnitude:g} '
                             f"{fault.parsed.mode.unit} at t={fault.onset_time_s:.2f} s "
                             f"({Progression(fault.progression).name.lower()})")
@@ -193,8 +202,7 @@ class SimNode(Node):
         if t_s >= self._next_truth_s - 1e-9:
             self._next_truth_s = t_s + 1.0 / self._cfg['truth_rate_hz']
             truth = self.sim.truth()
-            self._pub_truth.publish(truth_to_msg(truth, self.sim.faults_in_force(),
-                                                 self.sim.eol_events))
+            self._pub_truth.publish(truth_to_msg(truth, self.sim.faults))
         if self._cfg['mirror_rate_hz'] > 0 and t_s >= self._next_mirror_s - 1e-9:
             self._next_mirror_s = t_s + 1.0 / self._cfg['mirror_rate_hz']
             self._publish_mirrors(reading, truth if truth is not None else self.sim.truth())
@@ -218,7 +226,7 @@ class SimNode(Node):
             msg.current = -float(truth.string_current_a[k])  # ROS: negative = discharging
             msg.charge = math.nan
             msg.capacity = math.nan
-            msg.design_capacity = float(self._rover.cell_capacity_ah)
+            msg.design_capacity = float(self._rover.cell_cmax_c) / 3600.0  # C -> Ah
             msg.percentage = float(np.mean(truth.cell_soc[cells]))
             msg.power_supply_status = BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
             msg.power_supply_health = BatteryState.POWER_SUPPLY_HEALTH_UNKNOWN

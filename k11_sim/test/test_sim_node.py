@@ -44,7 +44,8 @@ def test_bad_wheel_commands_are_refused_and_the_sim_keeps_running(start_node, pr
     pub.publish(wheel_command_msg([math.nan, 1.0, 1.0, 1.0], 0.0, 'test/nan'))
     pub.publish(wheel_command_msg([1e6, 1e6, 1e6, 1e6], 0.0, 'test/huge'))
     count = len(sensors)
-    assert probe.spin_until(lambda: len(sensors) > count + 40), sim.output()
+    assert probe.spin_until(lambda: len(sensors) > count + 40
+                            and 'clamped' in sim.output()), sim.output()
     log = sim.output()
     assert 'non-finite' in log and 'clamped' in log, log
     # The clamped command is within the motor limit: wheels never exceed it.
@@ -65,7 +66,7 @@ def test_fault_service_validates_and_ground_truth_shows_the_fault(start_node, pr
                     InjectFault.Request(fault_id='parasitic_load', magnitude=0.5,
                                         onset_time_s=1.0))
     assert ok.success, ok.message
-    assert probe.spin_until(lambda: truth and time_to_seconds(truth[-1].header.stamp) > 2.0)
+    assert probe.spin_until(lambda: truth and truth[-1].active_faults), sim.output()
     last = truth[-1]
     assert [f.fault_id for f in last.active_faults] == ['parasitic_load']
     assert last.parasitic_current_a == pytest.approx(0.5, rel=1e-6)

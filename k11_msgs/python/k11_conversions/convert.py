@@ -59,11 +59,11 @@ _TRUTH_SCALARS = ('x_m', 'y_m', 'theta_rad', 'v_m_s', 'omega_rad_s', 'bus_voltag
                   'bus_current_a', 'parasitic_current_a')
 
 
-def truth_to_msg(truth, faults_in_force=(), eol_events=()) -> GroundTruth:
+def truth_to_msg(truth, injections=()) -> GroundTruth:
     """k11_core.rover.TruthState -> GroundTruth.
 
-    ``faults_in_force``: iterable of (FaultInjection, magnitude in force now);
-    ``eol_events``: iterable of k11_core.rover.EolEvent.
+    ``injections``: the simulator's FaultInjection list; those in force at
+    truth.t_s go into active_faults with their current magnitude.
     """
     msg = GroundTruth()
     msg.header.stamp = seconds_to_time(truth.t_s)
@@ -72,12 +72,15 @@ def truth_to_msg(truth, faults_in_force=(), eol_events=()) -> GroundTruth:
         setattr(msg, name, float(getattr(truth, name)))
     for name in _TRUTH_ARRAYS:
         setattr(msg, name, np.asarray(getattr(truth, name), dtype=float))
-    for injection, magnitude in faults_in_force:
+    for injection in injections:
+        magnitude = injection.value_at(truth.t_s)
+        if magnitude is None:
+            continue
         msg.active_faults.append(ActiveFault(
             fault_id=injection.fault_id, magnitude=float(magnitude),
             final_magnitude=float(injection.magnitude), onset_time_s=injection.onset_time_s,
             progression=int(injection.progression)))
-    for event in eol_events:
+    for event in truth.eol_events:
         msg.eol_events.append(EolEvent(event=event.name, time_s=float(event.t_s),
                                        detail=event.detail))
     return msg

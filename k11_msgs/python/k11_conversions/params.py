@@ -84,14 +84,16 @@ def parameter_table_markdown(table: Sequence[Param]) -> str:
     return '\n'.join(rows)
 
 
-def load_rover_parameters(path: str):
-    """RoverParameters from a YAML file of overrides ('' = the defaults).
+def load_rover_parameters(path: str, base=None):
+    """RoverParameters: ``base`` (default: the calibrated defaults) with the
+    overrides of a YAML file on top ('' = no file).
 
     Raises ParameterError naming the file and the bad key.
     """
     from k11_core.rover import RoverParameters
+    base = base if base is not None else RoverParameters.default()
     if not path:
-        return RoverParameters.default()
+        return base
     try:
         with open(path, encoding='utf-8') as handle:
             mapping = yaml.safe_load(handle) or {}
@@ -100,6 +102,6 @@ def load_rover_parameters(path: str):
     if not isinstance(mapping, dict):
         raise ParameterError(f"rover_parameters_file '{path}': expected a mapping of overrides")
     try:
-        return RoverParameters.default().with_overrides(mapping)
+        return base.with_overrides(mapping)
     except ValueError as exc:
         raise ParameterError(f"rover_parameters_file '{path}': {exc}") from exc
