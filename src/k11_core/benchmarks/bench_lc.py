@@ -1,0 +1,167 @@
+"""Benchmark: locomotion-controller step time per sensor message (goal <= 1 ms median).
+
+Run:  python src/k11_core/benchmarks/bench_lc.py [--mission [SECONDS]] [--soc SOC] [--parasitic A]
+Times LocomotionController.step (estimator + follower + controller) over synthetic
+20 Hz readings, the estimator update alone, the controller alone, and a bare
+filterpy EKF predict+update of the same size as a baseline. Prints median / p95 / max.
+
+--mission drives the reference mission (all 10 waypoints, shortest order, 0.5 m/s)
+closed loop on the physics simulator (optionally only the first SECONDS of it)
+and prints the estimator's position / heading errors against the simulator's truth.
+"""
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
+
+from filterpy.kalman import ExtendedKalmanFilter  # noqa: E402
+
+from k11_core.lc import (EstimatorNoise, LocomotionController, PlanWaypoint,  # noqa: E402
+                         PoseEstimator, SensorGeometry, differential_speed_command,
+                         friction_coefficients, local_to_gps, proportional_command)
+from k11_core.types import SensorReading  # noqa: E402
+
+GEO = SensorGeometry(0.15, 37.41, -122.06, 6_371_000.0, math.radians(13.5))
+N = 4000
+
+
+def readings(n, seed=0):
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        t = k * 0.05
+        x, y, th = 0.5 * t, 0.0, 0.0
+        lat, lon = local_to_gps(x + rng.normal(0, 2), y + rng.normal(0, 2), GEO)
+        out.append(SensorReading(
+            stamp_s=t, gps_latitude_deg=lat, gps_longitude_deg=lon,
+            gyro_rad_s=rng.normal(0, 0.005, 3),
+            mag_ut=np.array([math.sin(th + GEO.mag_declination_rad),
+                             math.cos(th + GEO.mag_declination_rad), 1.5]) * 20.0,
+            wheel_speed_rad_s=np.full(4, 0.5 / 0.15) + rng.normal(0, 0.03, 4)))
+    return out
+
+
+def timed(fn, items):
+    dts = np.empty(len(items))
+    for k, item in enumerate(items):
+        t0 = time.perf_counter()
+        fn(item, k)
+        dts[k] = time.perf_counter() - t0
+    return dts * 1e3
+
+
+def report(name, ms):
+    print(f'{name:44s} median {np.median(ms):7.4f} ms  p95 {np.percentile(ms, 95):7.4f} ms  '
+          f'max {np.max(ms):7.3f} ms')
+    return float(np.median(ms))
+
+
+def main():
+    data = readings(N)
+    ekf = ExtendedKalmanFilter(5, 5)
+    ekf.x = np.zeros(5)
+    ekf.F = np.eye(5)
+    ekf.Q = np.eye(5) * 1e-3
+    ekf.R = np.eye(5)
+    H = np.eye(5)
+
+    def bare(_r, _k):
+        ekf.predict()
+        ekf.update(np.zeros(5), lambda s: H, lambda s: H @ s)
+    base = report('baseline: bare filterpy EKF predict+update', timed(bare, data))
+
+    est = PoseEstimator([0, 0, 0, 0, 0], np.eye(5), EstimatorNoise(), GEO, t0_s=0.0)
+    e_ms = report('PoseEstimator.update', timed(lambda r, k: est.update(r), data))
+
+    mu = friction_coefficients(0.02, {'BL': 10.0})
+    report('proportional_command', timed(lambda r, k: proportional_command(
+        0.1, 0.5, 0.3, 0.15, 5.0), data))
+    report('differential_speed_command', timed(lambda r, k: differential_speed_command(
+        0.1, 0.5, 0.3, 0.15, 5.0, mu), data))
+
+    for label, diag in (('proportional', {}), ('differential', {'BL': 10.0})):
+        lc = LocomotionController(GEO, 5.0, 0.02)
+        lc.set_plan([PlanWaypoint(1, 5000.0, 0.0, 0.5, 10.0)])
+        lc.set_diagnosis(diag)
+        s_ms = report(f'LocomotionController.step ({label})',
+                      timed(lambda r, k: lc.step(r, r.stamp_s), data))
+    print(f'step / bare EKF ratio: {s_ms / base:.2f}; estimator share of step: '
+          f'{e_ms / s_ms:.0%}; goal <= 1 ms median: {"met" if s_ms <= 1.0 else "NOT met"}')
+
+
+def mission(max_s=None, seed=1, initial_soc=None, parasitic_a=0.0):
+    """Reference mission closed loop (initial_soc None = the rover's nominal_initial_soc;
+    parasitic_a > 0 injects that parasitic load at 50 s, as in paper 8.1)."""
+    from k11_core.faults import FaultInjection
+    from k11_core.lc import plan_from_mission, wrap_angle
+    from k11_core.mission import load_reference_mission, shortest_open_tour
+    from k11_core.rover import RoverParameters, Simulator, straight_command
+    p = RoverParameters.default()
+    m = load_reference_mission()
+    length, order = shortest_open_tour(m)
+    sim = Simulator(p, seed=seed, initial_soc=initial_soc, sensor_rate_hz=20.0)
+    if parasitic_a > 0.0:
+        sim.inject(FaultInjection.checked('parasitic_load', parasitic_a, onset_time_s=50.0))
+    lc = LocomotionController.from_rover_parameters(p)
+    ok, reason = lc.set_plan(plan_from_mission(m, order, m.cruise_speed_m_s))
+    assert ok, reason
+    limit_s = max_s if max_s else 3.0 * length / m.cruise_speed_m_s
+    pos, head, step_ms = [], [], []
+    true_distance = 0.0
+    wall0 = time.perf_counter()
+    status = None
+    while sim.t_s < limit_s and not sim.eol_events:
+        reading = sim.sensors()
+        t0 = time.perf_counter()
+        cmd, status = lc.step(reading, sim.t_s)
+        step_ms.append((time.perf_counter() - t0) * 1e3)
+        before = sim.truth()
+        if status.pose is not None:
+            pos.append(math.hypot(status.pose.x_m - before.x_m, status.pose.y_m - before.y_m))
+            head.append(abs(float(wrap_angle(status.pose.theta_rad - before.theta_rad))))
+        if status.state == 'finished':
+            break
+        sim.step(cmd, 0.05)
+        after = sim.truth()
+        true_distance += math.hypot(after.x_m - before.x_m, after.y_m - before.y_m)
+    wall = time.perf_counter() - wall0
+    mission_j_per_m = sim.energy_ledger()['battery_out'] / max(true_distance, 1e-9)
+    ref = Simulator(p, seed=seed, initial_soc=initial_soc, sensor_rate_hz=20.0)
+    ref.run(straight_command(p, m.cruise_speed_m_s), 400.0)
+    straight_j_per_m = ref.energy_ledger()['battery_out'] / ref.truth().x_m
+    pos = np.array(pos)
+    head = np.degrees(head)
+    settled = slice(int(10.0 / 0.05), None)
+    pr = status.progress
+    print(f'reference mission: planned {length:.0f} m, order {order}, initial SOC '
+          f'{sim.initial_soc:.4f}, parasitic load {parasitic_a} A')
+    print(f'sim time {sim.t_s:.0f} s, state {status.state}, EOL events {sim.eol_events}')
+    print(f'reached {[(i, round(t)) for i, t in pr.reached]}, reward {pr.reward_collected:.0f}')
+    print(f'distance: true {true_distance:.0f} m, estimated {pr.distance_travelled_m:.0f} m')
+    print(f'battery energy per metre: mission {mission_j_per_m:.2f} J/m, straight line '
+          f'{straight_j_per_m:.2f} J/m (LC overhead {mission_j_per_m / straight_j_per_m - 1:.1%})')
+    for name, err, unit in (('position', pos[settled], 'm'), ('heading', head[settled], 'deg')):
+        print(f'{name} error after 10 s: median {np.median(err):.3f} {unit}, p95 '
+              f'{np.percentile(err, 95):.3f} {unit}, max {np.max(err):.3f} {unit}')
+    print(f'LC step in the loop: median {np.median(step_ms):.4f} ms, p95 '
+          f'{np.percentile(step_ms, 95):.4f} ms; wall {wall:.1f} s for {len(step_ms)} steps')
+
+
+if __name__ == '__main__':
+    import argparse
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--mission', nargs='?', const=0.0, type=float, default=None,
+                        metavar='SECONDS', help='closed loop on the reference mission '
+                        '(optionally only the first SECONDS of simulated time)')
+    parser.add_argument('--soc', type=float, default=None, help='initial SOC (default nominal)')
+    parser.add_argument('--parasitic', type=float, default=0.0, metavar='A',
+                        help='parasitic load injected at 50 s, A')
+    args = parser.parse_args()
+    if args.mission is not None:
+        mission(args.mission or None, initial_soc=args.soc, parasitic_a=args.parasitic)
+    else:
+        main()

@@ -1,0 +1,179 @@
+"""The two locomotion controllers of the paper (§6): proportional (eqs 46-51) and
+differential speed, the friction-robust one (eqs 52-57).
+
+Side speeds u_L, u_R are in m/s (ground speed of a wheel rim); wheel commands are
+in rad/s, WHEELS order (FL, FR, BL, BR), obtained by dividing by r_w.
+
+Saturation keeps the turn: the half-difference (u_R - u_L)/2, which sets the
+turn rate, is kept and the common part (the forward speed) is reduced until no
+wheel exceeds the limit; only when the turn alone exceeds the limit is the turn
+scaled down as well (forward speed 0).
+
+Diagnosis input (``FrictionDiagnosis``): a mapping wheel name -> friction
+multiplier on the nominal axle viscous friction mu_f, e.g. ``{'BL': 10.1}``.
+The node builds it from k11_msgs/Diagnosis candidates with status IDENTIFIED
+whose fault id is ``motor_friction:<wheel>`` (see
+``friction_multipliers_from_candidates``); wheels absent from it are nominal (x1).
+"""
+from __future__ import annotations
+
+import math
+from typing import Dict, FrozenSet, Iterable, Mapping, Tuple
+
+import numpy as np
+
+from ..faults import FAULT_MODES, WHEELS, FaultKind, UnknownFaultError, parse_fault_id
+
+FrictionDiagnosis = Mapping[str, float]
+"""wheel ('FL', 'FR', 'BL', 'BR') -> identified friction multiplier (1 = healthy)."""
+
+_FL, _FR, _BL, _BR = (WHEELS.index(w) for w in ('FL', 'FR', 'BL', 'BR'))
+
+
+def proportional_side_speeds(heading_error_rad: float, cruise_speed_m_s: float,
+                             heading_gain_m_s_per_rad: float) -> Tuple[float, float]:
+    """Eqs 46-47: (u_L, u_R) in m/s. e_theta > 0 (target to the left, CCW) turns left."""
+    turn = heading_gain_m_s_per_rad * heading_error_rad
+    return cruise_speed_m_s - turn, cruise_speed_m_s + turn
+
+
+def saturate_side_speeds(u_left: float, u_right: float, limit_left: float,
+                         limit_right: float) -> Tuple[float, float]:
+    """Clamp side speeds to |u_L| <= limit_left, |u_R| <= limit_right keeping the turn.
+
+    The half-difference d = (u_R - u_L)/2 is kept when some forward speed m makes
+    both sides feasible; m is then moved the least possible. If the turn alone is
+    infeasible, d is reduced to the largest feasible value.
+    """
+    if limit_left < 0.0 or limit_right < 0.0:
+        raise ValueError(f'limits must be >= 0, got {limit_left}, {limit_right}')
+    m = 0.5 * (u_left + u_right)
+    d = 0.5 * (u_right - u_left)
+    d_max = 0.5 * (limit_left + limit_right)
+    if abs(d) > d_max:
+        d = math.copysign(d_max, d)
+    # Feasible forward speeds: |m - d| <= L_L and |m + d| <= L_R.
+    lo = max(d - limit_left, -d - limit_right)
+    hi = min(d + limit_left, -d + limit_right)
+    m = min(max(m, lo), hi)
+    return m - d, m + d
+
+
+def side_speeds_to_wheels(u_left_m_s: float, u_right_m_s: float,
+                          wheel_radius_m: float) -> np.ndarray:
+    """Eqs 48-51: both wheels of a side get the side speed; returns rad/s, WHEELS order."""
+    out = np.empty(4)
+    out[[_FL, _BL]] = u_left_m_s / wheel_radius_m
+    out[[_FR, _BR]] = u_right_m_s / wheel_radius_m
+    return out
+
+
+def proportional_command(heading_error_rad: float, cruise_speed_m_s: float,
+                         heading_gain_m_s_per_rad: float, wheel_radius_m: float,
+                         max_wheel_speed_rad_s: float) -> np.ndarray:
+    """Proportional controller, eqs 46-51, saturated keeping the turn (rad/s, WHEELS order)."""
+    u_l, u_r = proportional_side_speeds(heading_error_rad, cruise_speed_m_s,
+                                        heading_gain_m_s_per_rad)
+    limit = max_wheel_speed_rad_s * wheel_radius_m
+    u_l, u_r = saturate_side_speeds(u_l, u_r, limit, limit)
+    return side_speeds_to_wheels(u_l, u_r, wheel_radius_m)
+
+
+def differential_factors(friction_nms) -> np.ndarray:
+    """Eqs 52-55 multipliers k_w (WHEELS order); k_F + k_B = 2 on each side.
+
+    ``friction_nms``: axle viscous friction mu_f per wheel in N m s/rad. The paper
+    adds 1 to mu_f, so the 1 is in the same unit (N m s/rad).
+    """
+    mu = np.asarray(friction_nms, dtype=float).reshape(-1)
+    if mu.size != 4 or not np.all(np.isfinite(mu)) or np.any(mu < 0.0):
+        raise ValueError(f'friction_nms must be 4 finite values >= 0, got {mu.tolist()}')
+    k = np.empty(4)
+    for front, back in ((_FL, _BL), (_FR, _BR)):
+        k[front] = 2.0 / (1.0 + (1.0 + mu[front]) / (1.0 + mu[back]))
+        # Written as 2 - k_F so that (u_F + u_B)/2 = u_side holds to rounding (eqs 56-57).
+        k[back] = 2.0 - k[front]
+    return k
+
+
+def differential_speed_command(heading_error_rad: float, cruise_speed_m_s: float,
+                               heading_gain_m_s_per_rad: float, wheel_radius_m: float,
+                               max_wheel_speed_rad_s: float, friction_nms) -> np.ndarray:
+    """Differential-speed controller, eqs 46-47 then 52-55 (rad/s, WHEELS order).
+
+    Saturation is applied to the side speeds before eqs 52-55 with a per-side
+    limit of max / max(k_F, k_B), so no wheel exceeds the limit and each side's
+    mean equals its side speed (eqs 56-57) also when saturated.
+    """
+    k = differential_factors(friction_nms)
+    u_l, u_r = proportional_side_speeds(heading_error_rad, cruise_speed_m_s,
+                                        heading_gain_m_s_per_rad)
+    limit = max_wheel_speed_rad_s * wheel_radius_m
+    u_l, u_r = saturate_side_speeds(u_l, u_r, limit / max(k[_FL], k[_BL]),
+                                    limit / max(k[_FR], k[_BR]))
+    wheels = side_speeds_to_wheels(u_l, u_r, wheel_radius_m) * k
+    # Guard against rounding pushing a wheel a hair over the limit.
+    return np.clip(wheels, -max_wheel_speed_rad_s, max_wheel_speed_rad_s)
+
+
+def friction_coefficients(nominal_friction_nms: float,
+                          multipliers: FrictionDiagnosis) -> np.ndarray:
+    """mu_f per wheel (N m s/rad, WHEELS order) = nominal x multiplier (1 if absent).
+
+    Raises ValueError naming the bad wheel or multiplier.
+    """
+    if not math.isfinite(nominal_friction_nms) or nominal_friction_nms < 0.0:
+        raise ValueError(f'nominal friction must be finite and >= 0, got {nominal_friction_nms}')
+    lo, hi = FAULT_MODES['motor_friction'].allowed_range
+    mu = np.full(4, float(nominal_friction_nms))
+    for wheel, factor in multipliers.items():
+        if wheel not in WHEELS:
+            raise ValueError(f'unknown wheel {wheel!r} in friction diagnosis; expected one of '
+                             f'{WHEELS}')
+        if isinstance(factor, bool) or not isinstance(factor, (int, float, np.floating)) \
+                or not math.isfinite(factor) or not lo <= factor <= hi:
+            raise ValueError(f'friction multiplier for {wheel} must be a finite number in '
+                             f'[{lo}, {hi}], got {factor!r}')
+        mu[WHEELS.index(wheel)] *= float(factor)
+    return mu
+
+
+def friction_multipliers_from_candidates(
+        candidates: Iterable[Tuple[str, float]]) -> Dict[str, float]:
+    """Build a FrictionDiagnosis from identified candidates (fault_id, magnitude).
+
+    The node passes only candidates with status IDENTIFIED. Non-friction fault ids
+    are ignored; unknown ids and repeated wheels raise ValueError with the reason.
+    """
+    out: Dict[str, float] = {}
+    for fault_id, magnitude in candidates:
+        try:
+            parsed = parse_fault_id(fault_id)
+        except UnknownFaultError as exc:
+            raise ValueError(f'diagnosis candidate: {exc}') from None
+        if parsed.mode.mode != 'motor_friction':
+            continue
+        if parsed.target in out:
+            raise ValueError(f'diagnosis names {fault_id} twice')
+        out[parsed.target] = float(magnitude)
+    return out
+
+
+def pose_channels_from_candidates(candidates: Iterable[Tuple[str, float]]) -> FrozenSet[str]:
+    """Sensor channels the pose estimator should stop using, from identified candidates.
+
+    ``candidates``: (fault_id, magnitude) of a Diagnosis with status IDENTIFIED (or
+    ISOLATED: the magnitude is not needed). Sensor faults (``sensor_*:<channel>``) on a
+    channel the estimator reads are returned; everything else is ignored. Unknown ids
+    raise ValueError.
+    """
+    from .estimator import POSE_CHANNELS
+    out = set()
+    for fault_id, _magnitude in candidates:
+        try:
+            parsed = parse_fault_id(fault_id)
+        except UnknownFaultError as exc:
+            raise ValueError(f'diagnosis candidate: {exc}') from None
+        if parsed.mode.kind is FaultKind.SENSOR and parsed.channel in POSE_CHANNELS:
+            out.add(parsed.channel)
+    return frozenset(out)

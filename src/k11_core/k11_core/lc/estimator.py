@@ -1,0 +1,401 @@
+"""Pose estimation from sensors only (paper §4.1.4 sensor models, §6 estimated pose).
+
+An extended Kalman filter (filterpy ``ExtendedKalmanFilter``) over the state
+
+    s = [x_m, y_m, theta_rad, v_m_s, omega_rad_s]     (ENU: x east, y north, theta CCW from x)
+
+Prediction: unicycle kinematics, eqs 7-9 (x' = v cos theta, y' = v sin theta,
+theta' = omega), v and omega as random walks.
+Correction, with every channel of a SensorReading that is present (NaN = absent):
+
+* wheel odometry  v = r_w (mean(left wheels) + mean(right wheels)) / 2
+* gyro z          omega = g_z                                   (eq 37)
+* GPS             y = r_E tan(lat - lat0), x = r_E tan(lon - lon0)  (eqs 29-30 inverted);
+                  a fix is fused once: the phone GPS runs at ~1 Hz and the 20 Hz stream
+                  holds the last fix, so a repeated (lat, lon) pair is not a new measurement
+* magnetometer    theta = atan2(m_x, m_y) - theta_d             (eqs 38-39 inverted; the
+                  cos(theta_i) factor is common to m_x and m_y and cancels)
+
+All present channels go into one stacked update per reading (cheaper than one
+update per sensor and identical in result for independent noises). The heading
+residual is wrapped to [-pi, pi] and so is the heading state.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import FrozenSet, Iterable, Optional, Tuple
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+
+from ..faults import WHEELS
+from ..types import SensorReading
+
+STATE_NAMES: Tuple[str, ...] = ('x_m', 'y_m', 'theta_rad', 'v_m_s', 'omega_rad_s')
+N_STATE = len(STATE_NAMES)
+_X, _Y, _TH, _V, _W = range(N_STATE)
+POSE_CHANNELS: Tuple[str, ...] = ('gps_latitude', 'gps_longitude', 'mag_x', 'mag_y', 'gyro_z') + \
+    tuple(f'wheel_speed_{w}' for w in WHEELS)
+"""Sensor channels (fault-catalogue names) the pose estimator reads."""
+_LEFT = [WHEELS.index('FL'), WHEELS.index('BL')]
+_RIGHT = [WHEELS.index('FR'), WHEELS.index('BR')]
+
+
+def wrap_angle(angle_rad):
+    """Wrap an angle (or array of angles) to [-pi, pi)."""
+    return (np.asarray(angle_rad) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class SensorGeometry:
+    """Constants needed to turn raw readings into pose measurements.
+
+    ``from_rover_parameters`` copies them from a RoverParameters (duck-typed so
+    this module does not depend on the simulator package).
+    """
+
+    wheel_radius_m: float
+    gps_origin_lat_deg: float
+    gps_origin_lon_deg: float
+    earth_radius_m: float = 6_371_000.0
+    mag_declination_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ('wheel_radius_m', 'gps_origin_lat_deg', 'gps_origin_lon_deg',
+                     'earth_radius_m', 'mag_declination_rad'):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f'SensorGeometry.{name} must be a finite number, got {value!r}')
+        if self.wheel_radius_m <= 0.0 or self.earth_radius_m <= 0.0:
+            raise ValueError('SensorGeometry: wheel_radius_m and earth_radius_m must be > 0')
+
+    @classmethod
+    def from_rover_parameters(cls, p) -> 'SensorGeometry':
+        return cls(float(p.wheel_radius_m), float(p.gps_origin_lat_deg),
+                   float(p.gps_origin_lon_deg), float(p.earth_radius_m),
+                   float(p.mag_declination_rad))
+
+
+def gps_to_local(latitude_deg: float, longitude_deg: float,
+                 geo: SensorGeometry) -> Tuple[float, float]:
+    """Invert eqs 29-30: GPS degrees -> (x_m east, y_m north) in the frame of w0."""
+    x = geo.earth_radius_m * math.tan(math.radians(longitude_deg - geo.gps_origin_lon_deg))
+    y = geo.earth_radius_m * math.tan(math.radians(latitude_deg - geo.gps_origin_lat_deg))
+    return x, y
+
+
+def local_to_gps(x_m: float, y_m: float, geo: SensorGeometry) -> Tuple[float, float]:
+    """Eqs 29-30: (x_m, y_m) -> (latitude_deg, longitude_deg)."""
+    return (geo.gps_origin_lat_deg + math.degrees(math.atan(y_m / geo.earth_radius_m)),
+            geo.gps_origin_lon_deg + math.degrees(math.atan(x_m / geo.earth_radius_m)))
+
+
+def magnetometer_heading(mag_x_ut: float, mag_y_ut: float, geo: SensorGeometry) -> float:
+    """Invert eqs 38-39: heading theta in rad (CCW from x east), wrapped to [-pi, pi)."""
+    return float(wrap_angle(math.atan2(mag_x_ut, mag_y_ut) - geo.mag_declination_rad))
+
+
+def odometry_speed(wheel_speed_rad_s, wheel_radius_m: float) -> float:
+    """Forward speed in m/s from wheel speeds (WHEELS order); NaN if a side has no reading.
+
+    A side's mean uses the wheels of that side that report (one NaN wheel is tolerated).
+    """
+    w = np.asarray(wheel_speed_rad_s, dtype=float)
+    sides = []
+    for idx in (_LEFT, _RIGHT):
+        vals = w[idx]
+        vals = vals[np.isfinite(vals)]
+        if vals.size == 0:
+            return math.nan
+        sides.append(float(vals.mean()))
+    return wheel_radius_m * 0.5 * (sides[0] + sides[1])
+
+
+@dataclass(frozen=True)
+class EstimatorNoise:
+    """Noise model. Process: continuous white-noise densities; measurement: std devs.
+
+    Units: accel/yaw-accel densities in (m/s^2)^2/Hz and (rad/s^2)^2/Hz, small
+    position/heading densities in m^2/s and rad^2/s (slip and model error).
+    """
+
+    position_density_m2_s: float = 1e-3
+    heading_density_rad2_s: float = 1e-5
+    accel_density_m2_s3: float = 0.05
+    yaw_accel_density_rad2_s3: float = 0.05
+    gps_std_m: float = 2.5
+    mag_heading_std_rad: float = math.radians(1.0)
+    odometry_speed_std_m_s: float = 0.03
+    gyro_std_rad_s: float = 0.01
+
+    def process_covariance(self, dt_s: float) -> np.ndarray:
+        """Q for a step of dt_s (s): diagonal, plus the v/omega -> pose coupling ignored."""
+        q = np.array([self.position_density_m2_s, self.position_density_m2_s,
+                      self.heading_density_rad2_s, self.accel_density_m2_s3,
+                      self.yaw_accel_density_rad2_s3])
+        return np.diag(q * dt_s)
+
+    def measurement_std(self) -> np.ndarray:
+        """Std devs in the measurement order gps_x, gps_y, heading, speed, yaw rate."""
+        return np.array([self.gps_std_m, self.gps_std_m, self.mag_heading_std_rad,
+                         self.odometry_speed_std_m_s, self.gyro_std_rad_s])
+
+
+DEFAULT_P0 = np.diag([5.0 ** 2, 5.0 ** 2, math.radians(10.0) ** 2, 0.1 ** 2, 0.05 ** 2])
+"""Default initial covariance (5 m, 10 deg, 0.1 m/s, 0.05 rad/s std)."""
+
+
+@dataclass(frozen=True)
+class PoseEstimate:
+    """The estimator's output; the node maps it to VehicleState and nav_msgs/Odometry."""
+
+    stamp_s: float
+    x_m: float
+    y_m: float
+    theta_rad: float
+    v_m_s: float
+    omega_rad_s: float
+    covariance: np.ndarray = field(repr=False)
+    """5x5 covariance in STATE_NAMES order (m, rad, m/s, rad/s units squared)."""
+    used: Tuple[str, ...] = ()
+    """Measurements fused at this step: subset of ('gps', 'mag', 'odometry', 'gyro')."""
+    rejected: Tuple[str, ...] = ()
+    """Measurements present but rejected by the innovation gate ('gps', 'mag')."""
+
+    @property
+    def position_std_m(self) -> float:
+        """Root of the larger eigenvalue of the x/y covariance block (m)."""
+        return float(math.sqrt(max(np.linalg.eigvalsh(self.covariance[:2, :2]))))
+
+
+class _PoseEkf(ExtendedKalmanFilter):
+    """filterpy EKF with the nonlinear unicycle prediction (eqs 7-9)."""
+
+    def __init__(self) -> None:
+        super().__init__(dim_x=N_STATE, dim_z=5)
+        self.dt_s = 0.0
+
+    def predict_x(self, u=0):
+        x = self.x
+        th, v = x[_TH], x[_V]
+        dt = self.dt_s
+        # Midpoint heading: exact for constant omega to second order.
+        th_mid = th + 0.5 * x[_W] * dt
+        self.x = np.array([x[_X] + v * math.cos(th_mid) * dt, x[_Y] + v * math.sin(th_mid) * dt,
+                           float(wrap_angle(th + x[_W] * dt)), v, x[_W]])
+
+
+class PoseEstimator:
+    """EKF pose estimator fed with SensorReadings (never with simulator truth).
+
+    Parameters
+    ----------
+    x0 : initial state [x_m, y_m, theta_rad, v_m_s, omega_rad_s]
+    P0 : initial 5x5 covariance
+    noise : EstimatorNoise giving Q (per step, scaled by dt) and R (per channel)
+    geometry : SensorGeometry (wheel radius, GPS origin, Earth radius, declination)
+    t0_s : time of x0 in s (the first reading's stamp if None)
+    fuse_repeated_gps : fuse a GPS pair equal to the previous one (False: only new fixes)
+    excluded_channels : sensor channels (catalogue names, e.g. 'gps_latitude', 'mag_x',
+        'wheel_speed_BL', 'gyro_z') not to use, e.g. because a sensor fault was identified;
+        see ``set_excluded_channels``
+    innovation_gate_sigma : GPS / magnetometer readings whose innovation exceeds this many
+        standard deviations (Mahalanobis distance, S = H P H' + R) are rejected as outliers
+        (a faulty sensor must not drag the pose); None disables the gate. Odometry and gyro
+        are not gated. The gate widens by itself while a sensor is rejected, because P grows.
+    """
+
+    def __init__(self, x0, P0, noise: EstimatorNoise, geometry: SensorGeometry,
+                 t0_s: Optional[float] = None, fuse_repeated_gps: bool = False,
+                 innovation_gate_sigma: Optional[float] = 5.0,
+                 excluded_channels: Iterable[str] = ()) -> None:
+        x0 = np.array(x0, dtype=float).reshape(-1)
+        P0 = np.array(P0, dtype=float)
+        if x0.shape != (N_STATE,) or not np.all(np.isfinite(x0)):
+            raise ValueError(f'x0 must be {N_STATE} finite numbers {STATE_NAMES}, got {x0.tolist()}')
+        if P0.shape != (N_STATE, N_STATE) or not np.all(np.isfinite(P0)):
+            raise ValueError(f'P0 must be a finite {N_STATE}x{N_STATE} matrix, got shape {P0.shape}')
+        if not np.allclose(P0, P0.T) or np.min(np.linalg.eigvalsh(P0)) <= 0.0:
+            raise ValueError('P0 must be symmetric positive definite')
+        if t0_s is not None and not math.isfinite(t0_s):
+            raise ValueError(f't0_s must be finite or None, got {t0_s}')
+        if innovation_gate_sigma is not None and not (
+                math.isfinite(innovation_gate_sigma) and innovation_gate_sigma > 0.0):
+            raise ValueError(f'innovation_gate_sigma must be > 0 or None, got '
+                             f'{innovation_gate_sigma}')
+        self.innovation_gate_sigma = innovation_gate_sigma
+        self._excluded: FrozenSet[str] = frozenset()
+        self.set_excluded_channels(excluded_channels)
+        self.noise = noise
+        self.geometry = geometry
+        self._r_std = noise.measurement_std()
+        self._ekf = _PoseEkf()
+        x0[_TH] = float(wrap_angle(x0[_TH]))
+        self._ekf.x = x0
+        self._ekf.P = P0.copy()
+        self._t_s = t0_s
+        self._used: Tuple[str, ...] = ()
+        self._rejected: Tuple[str, ...] = ()
+        self.fuse_repeated_gps = bool(fuse_repeated_gps)
+        self._last_gps: Optional[Tuple[float, float]] = None
+
+    @classmethod
+    def from_first_reading(cls, reading: SensorReading, noise: EstimatorNoise,
+                           geometry: SensorGeometry, P0=None) -> Optional['PoseEstimator']:
+        """Initialise at the pose the reading's GPS and magnetometer give (None if absent)."""
+        pose = measured_pose(reading, geometry)
+        if pose is None:
+            return None
+        x, y, th = pose
+        P0 = DEFAULT_P0.copy() if P0 is None else P0
+        P0 = np.array(P0, dtype=float)
+        P0[0, 0] = P0[1, 1] = noise.gps_std_m ** 2
+        P0[2, 2] = noise.mag_heading_std_rad ** 2
+        t0 = reading.stamp_s if math.isfinite(reading.stamp_s) else None
+        est = cls([x, y, th, 0.0, 0.0], P0, noise, geometry, t0_s=t0)
+        est._last_gps = (reading.gps_latitude_deg, reading.gps_longitude_deg)
+        return est
+
+    @property
+    def t_s(self) -> Optional[float]:
+        return self._t_s
+
+    @property
+    def excluded_channels(self) -> FrozenSet[str]:
+        return self._excluded
+
+    def set_excluded_channels(self, channels: Iterable[str]) -> None:
+        """Stop using these channels (ValueError naming an unknown or unused channel)."""
+        if isinstance(channels, str):
+            raise ValueError(f'channels must be a collection of channel names, got {channels!r}')
+        chosen = frozenset(channels)
+        unknown = sorted(chosen - set(POSE_CHANNELS))
+        if unknown:
+            raise ValueError(f'channel(s) {unknown} are not used by the pose estimator; '
+                             f'known: {list(POSE_CHANNELS)}')
+        self._excluded = chosen
+
+    def estimate(self) -> PoseEstimate:
+        x = self._ekf.x
+        return PoseEstimate(math.nan if self._t_s is None else float(self._t_s),
+                            float(x[_X]), float(x[_Y]), float(x[_TH]), float(x[_V]),
+                            float(x[_W]), self._ekf.P.copy(), self._used, self._rejected)
+
+    def predict(self, t_s: float) -> None:
+        """Propagate to time t_s (s). Earlier or equal times do nothing."""
+        if not math.isfinite(t_s):
+            return
+        if self._t_s is None:
+            self._t_s = t_s
+            return
+        dt = t_s - self._t_s
+        if dt <= 0.0:
+            return
+        ekf = self._ekf
+        th, v = ekf.x[_TH], ekf.x[_V]
+        th_mid = th + 0.5 * ekf.x[_W] * dt
+        c, s = math.cos(th_mid), math.sin(th_mid)
+        F = np.eye(N_STATE)
+        F[_X, _TH] = -v * s * dt
+        F[_Y, _TH] = v * c * dt
+        F[_X, _V] = c * dt
+        F[_Y, _V] = s * dt
+        F[_X, _W] = -0.5 * v * s * dt * dt
+        F[_Y, _W] = 0.5 * v * c * dt * dt
+        F[_TH, _W] = dt
+        ekf.F = F
+        ekf.Q = self.noise.process_covariance(dt)
+        ekf.dt_s = dt
+        ekf.predict()
+        self._t_s = t_s
+
+    def update(self, reading: SensorReading, t_s: Optional[float] = None) -> PoseEstimate:
+        """Predict to the reading's time and fuse its valid channels; returns the estimate.
+
+        The time used is reading.stamp_s, or t_s when the stamp is NaN. The reading
+        is not modified. Channels that are NaN are skipped, so NaN never enters the state.
+        """
+        stamp = reading.stamp_s if math.isfinite(reading.stamp_s) else t_s
+        if stamp is not None:
+            self.predict(float(stamp))
+        z, rows, cols, used, rejected = [], [], [], [], []
+        for name, gz, grows, gcols in self._measurements(reading):
+            if name in ('gps', 'mag') and not self._passes_gate(gz, grows, gcols):
+                rejected.append(name)
+                continue
+            z += gz
+            rows += grows
+            cols += gcols
+            used.append(name)
+        if rows:
+            self._fuse(np.array(z), rows, cols)
+        self._used = tuple(used)
+        self._rejected = tuple(rejected)
+        return self.estimate()
+
+    def _passes_gate(self, z, rows, cols) -> bool:
+        if self.innovation_gate_sigma is None:
+            return True
+        y = np.array(z) - self._ekf.x[cols]
+        y[np.array(cols) == _TH] = wrap_angle(y[np.array(cols) == _TH])
+        S = self._ekf.P[np.ix_(cols, cols)] + np.diag(self._r_std[rows] ** 2)
+        return float(y @ np.linalg.solve(S, y)) <= self.innovation_gate_sigma ** 2
+
+    def _measurements(self, reading: SensorReading):
+        """[(name, z values, rows of R, state columns)] for every valid channel group."""
+        geo = self.geometry
+        groups = []
+        off = self._excluded
+        lat, lon = reading.gps_latitude_deg, reading.gps_longitude_deg
+        if math.isfinite(lat) and math.isfinite(lon) and not (
+                'gps_latitude' in off or 'gps_longitude' in off) and (
+                self.fuse_repeated_gps or (lat, lon) != self._last_gps):
+            self._last_gps = (lat, lon)
+            x, y = gps_to_local(lat, lon, geo)
+            groups.append(('gps', [x, y], [0, 1], [_X, _Y]))
+        mag = np.asarray(reading.mag_ut, dtype=float)
+        if mag.size >= 2 and math.isfinite(mag[0]) and math.isfinite(mag[1]) \
+                and (mag[0] != 0.0 or mag[1] != 0.0) and not ('mag_x' in off or 'mag_y' in off):
+            groups.append(('mag', [magnetometer_heading(mag[0], mag[1], geo)], [2], [_TH]))
+        wheels = np.asarray(reading.wheel_speed_rad_s, dtype=float)
+        if off:
+            wheels = np.array([math.nan if f'wheel_speed_{w}' in off else s
+                               for w, s in zip(WHEELS, wheels)])
+        v = odometry_speed(wheels, geo.wheel_radius_m)
+        if math.isfinite(v):
+            groups.append(('odometry', [v], [3], [_V]))
+        gyro = np.asarray(reading.gyro_rad_s, dtype=float)
+        if gyro.size >= 3 and math.isfinite(gyro[2]) and 'gyro_z' not in off:
+            groups.append(('gyro', [float(gyro[2])], [4], [_W]))
+        return groups
+
+    def _fuse(self, z: np.ndarray, rows, cols) -> None:
+        # Every measurement is one state component, so H is a selection matrix.
+        H = np.zeros((len(cols), N_STATE))
+        H[np.arange(len(cols)), cols] = 1.0
+        R = np.diag(self._r_std[rows] ** 2)
+        heading_rows = [k for k, c in enumerate(cols) if c == _TH]
+
+        def residual(a, b):
+            r = a - b
+            for k in heading_rows:
+                r[k] = float(wrap_angle(r[k]))
+            return r
+
+        ekf = self._ekf
+        ekf.dim_z = len(cols)
+        ekf.update(z, lambda s: H, lambda s: H @ s, R=R, residual=residual)
+        ekf.x[_TH] = float(wrap_angle(ekf.x[_TH]))
+
+
+def measured_pose(reading: SensorReading,
+                  geometry: SensorGeometry) -> Optional[Tuple[float, float, float]]:
+    """(x_m, y_m, theta_rad) straight from one reading's GPS and magnetometer, or None."""
+    lat, lon = reading.gps_latitude_deg, reading.gps_longitude_deg
+    mag = np.asarray(reading.mag_ut, dtype=float)
+    if not (math.isfinite(lat) and math.isfinite(lon) and mag.size >= 2
+            and np.all(np.isfinite(mag[:2])) and np.any(mag[:2] != 0.0)):
+        return None
+    x, y = gps_to_local(lat, lon, geometry)
+    return x, y, magnetometer_heading(mag[0], mag[1], geometry)

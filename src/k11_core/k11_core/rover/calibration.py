@@ -1,0 +1,151 @@
+"""Reference drives of the calibration (REFERENCE.md section 1) and their figures.
+
+Every drive is the straight-line speed hold of the paper's LC with e_theta = 0: all
+four wheels commanded u_v / r_w (proportional LC, eqs. 46-51) or reweighted by the
+friction-robust LC (eqs. 52-55) using the true axle friction in force.
+
+Interpretation of the friction-fault figures (paper 8.2, prognosis from the fault):
+the rover drives at 0.5 m/s from the mission start (nominal SOC); the back-left
+friction becomes x10 at 50 s and from that moment the LC drives at the speed under
+test. Times (over-temperature, EOD) are measured from the fault onset (50 s).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Dict, List, Optional
+
+import numpy as np
+
+from ..faults import FaultInjection
+from .params import RoverParameters
+from .scenario import straight_command
+from .simulator import Simulator
+
+FAULT_T = 50.0
+
+
+@dataclass(frozen=True)
+class Target:
+    key: str
+    value: float          # target (s unless noted); math.inf = "never"
+    text: str
+
+
+TARGETS: List[Target] = [
+    Target('nominal_eod_s', 4.54 * 3600.0, 'nominal EOD at 0.5 m/s (4.54 h)'),
+    Target('parasitic_eod_s', 3.83 * 3600.0, '0.1 A parasitic load at 50 s: EOD (3.83 h)'),
+    Target('fig8_eod_s', 1800.0, 'Fig. 8: one cell from 22 % SOC reaches 3.0 V'),
+    Target('prop_ot_05_s', 1423.0, 'BL friction x10, proportional LC 0.5 m/s: over-temp. after fault'),
+    Target('prop_ot_04_s', 4084.0, 'same, 0.4 m/s: over-temperature after fault'),
+    Target('prop_ot_03_s', math.inf, 'same, 0.3 m/s: no over-temperature'),
+    Target('prop_eod_03_s', 6313.0, 'same, 0.3 m/s: EOD after fault'),
+    Target('robust_eod_05_s', 4283.0, 'BL friction x10, friction-robust LC 0.5 m/s: EOD after fault'),
+    Target('robust_eod_04_s', 6004.0, 'same, 0.4 m/s: EOD after fault'),
+    Target('robust_eod_03_s', 8897.0, 'same, 0.3 m/s: EOD after fault'),
+    Target('robust_ot_any_s', math.inf, 'friction-robust LC, any speed: no over-temperature'),
+]
+TARGET_BY_KEY = {t.key: t for t in TARGETS}
+FIG8_SOC = 0.22
+
+
+def _sim(p: RoverParameters, soc: float, H: float, h: float, faults=()) -> Simulator:
+    return Simulator(p, seed=0, initial_soc=soc, sensor_rate_hz=1.0 / H, mech_substep_s=h,
+                     faults=list(faults))
+
+
+def _first(sim: Simulator, name: str) -> float:
+    for e in sim.eol_events:
+        if e.name == name:
+            return e.t_s
+    return math.inf
+
+
+def friction_drive(p: RoverParameters, speed: float, robust: bool, H: float = 0.05,
+                   h: float = 0.01, soc: Optional[float] = None, horizon_s: float = 40000.0,
+                   factor: float = 10.0, max_temp: bool = True) -> Dict[str, float]:
+    """BL friction x factor at 50 s; from then the LC at ``speed``. Times from the fault."""
+    soc = p.nominal_initial_soc if soc is None else soc
+    fault = FaultInjection.checked('motor_friction:BL', factor, FAULT_T)
+    sim = _sim(p, soc, H, h, [fault])
+    sim.run(straight_command(p, 0.5), FAULT_T)
+    mu = np.full(4, p.axle_viscous_friction_nms)
+    mu[2] *= factor
+    cmd = straight_command(p, speed, mu, robust)
+    # driven on past EOD (until the BMS opens) so that an over-temperature that would
+    # follow the EOD is still seen
+    res = sim.run(cmd, horizon_s, stop_on=['bms_cutoff'], trace=['winding_temp_BL'],
+                  trace_every=max(1, int(round(10.0 / H))))
+    t_ot = _first(sim, 'winding_overtemp:BL')
+    for w in ('FL', 'FR', 'BR'):
+        t_ot = min(t_ot, _first(sim, f'winding_overtemp:{w}'))
+    tb = res.trace.get('winding_temp_BL', np.zeros(1))
+    return {'eod_s': _first(sim, 'battery_eod') - FAULT_T, 'ot_s': t_ot - FAULT_T,
+            'max_winding_temp_degc': float(np.max(tb)) if tb.size else float('nan')}
+
+
+def straight_eod(p: RoverParameters, speed: float, soc: Optional[float] = None, faults=(),
+                 H: float = 0.05, h: float = 0.01, horizon_s: float = 40000.0) -> Dict[str, float]:
+    soc = p.nominal_initial_soc if soc is None else soc
+    sim = _sim(p, soc, H, h, faults)
+    res = sim.run(straight_command(p, speed), horizon_s, stop_on=['battery_eod'],
+                  trace=['bus_current', 'x'], trace_every=max(1, int(round(10.0 / H))))
+    cur = res.trace['bus_current']
+    return {'eod_s': _first(sim, 'battery_eod'), 'mean_bus_current_a': float(np.mean(cur)),
+            'distance_m': float(sim.x[1])}
+
+
+def evaluate(p: RoverParameters, H: float = 0.05, h: float = 0.01,
+             fig8_load: str = 'mission') -> Dict[str, float]:
+    """Every calibration figure for parameters p (times in s, inf = never)."""
+    out: Dict[str, float] = {}
+    nom = straight_eod(p, 0.5, H=H, h=h)
+    out['nominal_eod_s'] = nom['eod_s']
+    out['nominal_range_km'] = nom['distance_m'] / 1000.0
+    out['nominal_bus_current_a'] = nom['mean_bus_current_a']
+    par = straight_eod(p, 0.5, faults=[FaultInjection.checked('parasitic_load', 0.1, FAULT_T)],
+                       H=H, h=h)
+    out['parasitic_eod_s'] = par['eod_s']
+    out['parasitic_range_km'] = par['distance_m'] / 1000.0
+    for speed, tag in ((0.5, '05'), (0.4, '04'), (0.3, '03')):
+        r = friction_drive(p, speed, False, H, h)
+        out[f'prop_ot_{tag}_s'] = r['ot_s']
+        out[f'prop_eod_{tag}_s'] = r['eod_s']
+        out[f'prop_max_td_{tag}_degc'] = r['max_winding_temp_degc']
+        r = friction_drive(p, speed, True, H, h)
+        out[f'robust_ot_{tag}_s'] = r['ot_s']
+        out[f'robust_eod_{tag}_s'] = r['eod_s']
+        out[f'robust_max_td_{tag}_degc'] = r['max_winding_temp_degc']
+    out['robust_ot_any_s'] = min(out['robust_ot_05_s'], out['robust_ot_04_s'],
+                                 out['robust_ot_03_s'])
+    out.update(fig8(p, H, h))
+    return out
+
+
+def fig8(p: RoverParameters, H: float = 0.05, h: float = 0.01) -> Dict[str, float]:
+    """Fig. 8 from 22 % SOC under three loads: the nominal 0.5 m/s drive, the BL-friction
+    0.5 m/s proportional drive (the heaviest mission load of the paper), and the
+    constant pack current that Fig. 8's 1800 s implies."""
+    out = {}
+    out['fig8_nominal_drive_eod_s'] = straight_eod(p, 0.5, soc=FIG8_SOC, H=H, h=h)['eod_s']
+    fault = FaultInjection.checked('motor_friction:BL', 10.0, 0.0)
+    sim = _sim(p, FIG8_SOC, H, h, [fault])
+    res = sim.run(straight_command(p, 0.5), 40000.0, stop_on=['battery_eod'],
+                  trace=['bus_current'], trace_every=max(1, int(round(10.0 / H))))
+    out['fig8_eod_s'] = _first(sim, 'battery_eod')
+    out['fig8_mission_current_a'] = float(np.mean(res.trace['bus_current']))
+    return out
+
+
+def residuals(achieved: Dict[str, float], keys=None, weights=None) -> np.ndarray:
+    """log(achieved / target) for the finite targets; 'never' targets as penalties."""
+    keys = keys or [t.key for t in TARGETS if math.isfinite(t.value) and t.key != 'fig8_eod_s']
+    r = []
+    for k in keys:
+        a = achieved[k]
+        tgt = TARGET_BY_KEY[k].value
+        w = 1.0 if weights is None else weights.get(k, 1.0)
+        if not math.isfinite(a):
+            a = 3.0 * tgt
+        r.append(w * math.log(max(a, 1.0) / tgt))
+    return np.array(r)

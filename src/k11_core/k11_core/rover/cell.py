@@ -1,0 +1,59 @@
+"""One cell of the pack under a prescribed current, with the pack's own battery
+step (the same compiled code as the rover): used to cross-check the cell model
+against progpy's BatteryCircuit and for quick battery studies."""
+from __future__ import annotations
+
+import math
+from typing import Dict, Optional
+
+import numpy as np
+
+from . import kernels as K
+from . import layout as LY
+from .model import initial_state
+from .params import RoverParameters
+
+
+def simulate_cell(currents_a, dt_s: float, soc0: float = 1.0,
+                  params: Optional[RoverParameters] = None,
+                  stop_at_eod: bool = True) -> Dict[str, np.ndarray]:
+    """Cell current i[k] (A, discharge > 0) held over step k of dt_s.
+
+    Every cell of the pack carries the same current (a current source of 2 i on the
+    bus splits evenly over the two identical strings), so cell 01 is one cell.
+    Returns t, v (terminal voltage at each step end), soc, temp_degc and eod_s (first
+    crossing of the EOD voltage, linearly interpolated; NaN if not reached)."""
+    p = params if params is not None else RoverParameters.default()
+    pv = LY.param_vector(p)
+    x = initial_state(pv, np.zeros((0, LY.NFC)), soc0)
+    eff = np.zeros(LY.NE)
+    K.eval_faults(np.zeros((0, LY.NFC)), 0.0, pv, eff)
+    bk = np.zeros(K.NBK)
+    led = np.zeros(LY.NL)
+    cur = np.asarray(currents_a, dtype=float)
+    n = cur.size
+    t = np.empty(n)
+    v = np.empty(n)
+    soc = np.empty(n)
+    temp = np.empty(n)
+    eod = math.nan
+    v_prev = x[LY.S_VCELL]
+    veod = p.cell_eod_voltage_v
+    done = n
+    for k in range(n):
+        eff[LY.E_IPL] = 2.0 * cur[k]
+        K.battery_step(x, pv, eff, dt_s, 0.0, bk, led)
+        t[k] = (k + 1) * dt_s
+        v[k] = x[LY.S_VCELL]
+        f = x[LY.S_CAPF]
+        soc[k] = (f * pv[LY.P_CMAX] - f * pv[LY.P_QMAX] + x[LY.S_QB]) / (f * pv[LY.P_CMAX])
+        temp[k] = x[LY.S_TB]
+        if math.isnan(eod) and v[k] < veod:
+            frac = (v_prev - veod) / (v_prev - v[k]) if v_prev > veod else 1.0
+            eod = k * dt_s + frac * dt_s
+            if stop_at_eod:
+                done = k + 1
+                break
+        v_prev = v[k]
+    return {'t': t[:done], 'v': v[:done], 'soc': soc[:done], 'temp_degc': temp[:done],
+            'eod_s': np.float64(eod)}

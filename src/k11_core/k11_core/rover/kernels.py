@@ -1,0 +1,650 @@
+"""Compiled inner loop of the rover model (paper section 4).
+
+Everything here works on the flat arrays of ``layout``. Integration scheme
+(README "Numerics"):
+
+* Battery step H (default 0.05 s = one sensor period): each cell's R_cp-C_cp
+  and R_s-C_s pairs are integrated exactly for the step's current (exponential
+  update), q_b by the exact integral; the split of the bus current between the
+  two parallel strings and the bus voltage are solved implicitly (end-of-step
+  string voltages equal, constant-power controller load) in closed form.
+* Mechanical/electrical sub-step h = H / n (default 0.01 s): wheels, body,
+  motor currents (eq. 10 with L) and the PID integrators by one linearly
+  implicit (backward) Euler step, solved exactly through the arrow structure
+  (each wheel couples only to v and omega: a 2x2 system); voltage saturation
+  by re-solving with the saturated controllers' voltages fixed. Unconditionally
+  stable, so H and h can be coarse for batch prediction.
+* Motor winding/surface temperatures: backward Euler per sub-step; cell
+  temperatures: exact exponential per battery step.
+
+Numba-compiled with cache=True when numba is importable; otherwise the same
+code runs as plain Python (slow, for environments without numba).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .layout import (C_ACC, C_ALT, C_ENC, C_GYRO, C_IBUS, C_IMOT, C_LAT, C_LON, C_MAG, C_TCELL,
+                     C_TMOT, C_VCELL, C_WSPD, CPS, E_CAPF, E_ETA, E_GPL, E_IPL, E_MODE, E_MUF,
+                     E_RFAC, EV_BMS, EV_EOD, EV_EOD_CELL, EV_OT, F_HEALTHY, F_KIND, F_MAG, F_ON,
+                     F_PROG, F_RATE, F_TGT, GROUP_OF_CHANNEL, K_CAPACITY, K_CHARGE, K_DISABLED,
+                     K_DRIVER, K_FRICTION, K_PACK_CAPACITY, K_PARASITIC, K_RHEOSTAT, K_ZERO_CMD,
+                     L_AXLE, L_BATT, L_CTRL, L_CU, L_GEAR, L_PAR, L_ROLL, L_ROT, L_SLIP, L_STR, NC,
+                     NCH, NE, NG, NW, P_BMS, P_CB0, P_CB1, P_CB2, P_CB3, P_CCP, P_CD, P_CMAX,
+                     P_COSG, P_CS, P_CSF, P_D, P_EPS, P_ETA, P_HA, P_HAC, P_HCP, P_HCS, P_HD,
+                     P_J, P_JM, P_JT, P_KD, P_KI, P_KP, P_KRR, P_KT, P_KW, P_L, P_M, P_MUF,
+                     P_MUGR, P_MUS, P_PQ, P_QMAX, P_R, P_RCP0, P_RCP1, P_RCP2, P_RP, P_RS,
+                     P_RSTR, P_RW, P_ILIM, P_BMSDLY, S_BMST, P_TA, P_TF0, P_TLIM, P_TRR0, P_VEOD, S_BMS, S_CAPF, S_EI,
+                     S_I, S_IBUS, S_IBW, S_IPL, S_ISTR, S_OM, S_OMDOT, S_PHI, S_QB, S_QCP,
+                     S_QCS, S_T, S_TB, S_TD, S_TH, S_TS, S_V, S_VBUS, S_VCELL, S_VDOT, S_VW,
+                     S_W, S_X, S_Y, SV_ALT0, SV_CPR, SV_DECL, SV_G, SV_HALF_L, SV_INCL,
+                     SV_LAT0, SV_LON0, SV_MAG, SV_PER, SV_RE, SV_RES, SV_SIG)
+
+try:  # pragma: no cover - exercised by whichever environment runs the tests
+    import numba
+
+    def njit(fn):
+        return numba.njit(cache=True, nogil=True)(fn)
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    def njit(fn):
+        return fn
+
+    HAVE_NUMBA = False
+
+TOL_T = 1e-9          # time comparisons (fault onsets, sensor periods)
+NWK = 64              # scratch size of one mechanical sub-step
+NBK = 10 * NC         # scratch size of one battery step
+
+G_CH = GROUP_OF_CHANNEL
+
+
+# ----------------------------------------------------------------------- faults
+@njit
+def fault_value(ft, j, t):
+    """Magnitude of fault row j in force at t (FaultInjection.value_at); NaN before onset."""
+    onset = ft[j, F_ON]
+    if t + TOL_T < onset:
+        return np.nan
+    mag = ft[j, F_MAG]
+    if ft[j, F_PROG] < 0.5:
+        return mag
+    healthy = ft[j, F_HEALTHY]
+    span = mag - healthy
+    grown = ft[j, F_RATE] * (t - onset)
+    if grown >= abs(span):
+        return mag
+    return healthy + math.copysign(grown, span)
+
+
+@njit
+def eval_faults(ft, t, pv, eff):
+    """Effective (fault-modified) parameters at time t (paper 4.2: faults are parameter changes)."""
+    for w in range(NW):
+        eff[E_MUF + w] = pv[P_MUF]
+        eff[E_ETA + w] = pv[P_ETA]
+        eff[E_MODE + w] = 0.0
+    for c in range(NC):
+        eff[E_CAPF + c] = 1.0
+        eff[E_RFAC + c] = 1.0
+    eff[E_IPL] = 0.0
+    eff[E_GPL] = 0.0
+    for j in range(ft.shape[0]):
+        kind = int(ft[j, F_KIND])
+        if kind == 0:
+            continue
+        val = fault_value(ft, j, t)
+        if math.isnan(val):
+            continue
+        tgt = int(ft[j, F_TGT])
+        if kind == K_CAPACITY:
+            eff[E_CAPF + tgt] *= 1.0 - val
+            eff[E_RFAC + tgt] *= 1.0 + val
+        elif kind == K_PACK_CAPACITY:
+            for c in range(NC):
+                eff[E_CAPF + c] *= 1.0 - val
+                eff[E_RFAC + c] *= 1.0 + val
+        elif kind == K_PARASITIC:
+            eff[E_IPL] += val
+        elif kind == K_RHEOSTAT:
+            if val > 0.0 and not math.isinf(val):
+                eff[E_GPL] += 1.0 / val
+        elif kind == K_DRIVER:
+            eff[E_ETA + tgt] *= val
+        elif kind == K_DISABLED:
+            eff[E_MODE + tgt] = 1.0
+        elif kind == K_ZERO_CMD:
+            if eff[E_MODE + tgt] < 0.5:
+                eff[E_MODE + tgt] = 2.0
+        elif kind == K_FRICTION:
+            eff[E_MUF + tgt] *= val
+
+
+@njit
+def set_pack_soc(x, pv, soc):
+    """Set every cell's q_b to state of charge soc (eq. 14), keeping the RC states."""
+    for c in range(NC):
+        f = x[S_CAPF + c]
+        x[S_QB + c] = f * (pv[P_QMAX] - pv[P_CMAX] * (1.0 - soc))
+
+
+@njit
+def apply_slow_faults(x, pv, ft, eff, t0, H):
+    """Capacity fade keeps each cell's SOC (and so its voltage) continuous; charge
+    depletion sets the pack SOC in the step that crosses its onset."""
+    for c in range(NC):
+        fnew = eff[E_CAPF + c]
+        fold = x[S_CAPF + c]
+        if fnew != fold:
+            x[S_QB + c] *= fnew / fold
+            x[S_CAPF + c] = fnew
+    for j in range(ft.shape[0]):
+        if int(ft[j, F_KIND]) == K_CHARGE:
+            onset = ft[j, F_ON]
+            if onset > TOL_T and t0 - TOL_T <= onset < t0 + H - TOL_T:
+                set_pack_soc(x, pv, ft[j, F_MAG])
+
+
+# -------------------------------------------------------------------- battery
+@njit
+def cell_voltage(x, pv, eff, c):
+    """Terminal voltage of cell c from its state (eqs. 14-20)."""
+    f = x[S_CAPF + c]
+    qmax = f * pv[P_QMAX]
+    cmax = f * pv[P_CMAX]
+    qb = x[S_QB + c]
+    soc = (cmax - qmax + qb) / cmax
+    cb = f * (((pv[P_CB0] * soc + pv[P_CB1]) * soc + pv[P_CB2]) * soc + pv[P_CB3])
+    if cb < 1e-3:
+        cb = 1e-3
+    return qb / cb - x[S_QCP + c] / pv[P_CCP] - x[S_QCS + c] / pv[P_CSF]
+
+
+@njit
+def battery_step(x, pv, eff, H, p_load, bk, led):
+    """Advance the 24 cells by H with the controllers drawing p_load watts (eqs. 14-28)."""
+    ccp = pv[P_CCP]
+    csf = pv[P_CSF]
+    rp = pv[P_RP]
+    a_s0 = 0.0
+    a_s1 = 0.0
+    b_s0 = 0.0
+    b_s1 = 0.0
+    for c in range(NC):
+        f = x[S_CAPF + c]
+        qmax = f * pv[P_QMAX]
+        cmax = f * pv[P_CMAX]
+        qb = x[S_QB + c]
+        soc = (cmax - qmax + qb) / cmax                                   # eq. 14
+        cb = f * (((pv[P_CB0] * soc + pv[P_CB1]) * soc + pv[P_CB2]) * soc + pv[P_CB3])
+        dcb = f * ((3.0 * pv[P_CB0] * soc + 2.0 * pv[P_CB1]) * soc + pv[P_CB2])
+        if cb < 1e-3:
+            cb = 1e-3
+        vb = qb / cb                                                      # eq. 16
+        dvb = 1.0 / cb - qb * dcb / (cb * cb * cmax)                      # d vb / d qb
+        if dvb < 0.0:
+            dvb = 0.0
+        rf = eff[E_RFAC + c]
+        rs = pv[P_RS] * rf
+        rcp = pv[P_RCP0] * rf + pv[P_RCP1] * math.exp(pv[P_RCP2] * (1.0 - soc))   # eq. 15
+        tcp = rcp * ccp
+        tcs = rs * csf
+        acp = math.exp(-H / tcp)
+        acs = math.exp(-H / tcs)
+        gcp = tcp * (1.0 - acp)
+        gcs = tcs * (1.0 - acs)
+        qcp = x[S_QCP + c]
+        qcs = x[S_QCS + c]
+        v_now = vb - qcp / ccp - qcs / csf                                # eq. 20
+        ip = v_now / rp                                                   # eq. 21
+        # end-of-step terminal voltage, linear in the cell current i: A - B i
+        a_k = (vb - dvb * ip * H) - (qcp * acp + ip * gcp) / ccp - (qcs * acs + ip * gcs) / csf
+        b_k = dvb * H + gcp / ccp + gcs / csf
+        if c < CPS:
+            a_s0 += a_k
+            b_s0 += b_k
+        else:
+            a_s1 += a_k
+            b_s1 += b_k
+        bk[c] = acp
+        bk[NC + c] = gcp
+        bk[2 * NC + c] = acs
+        bk[3 * NC + c] = gcs
+        bk[4 * NC + c] = ip
+        bk[5 * NC + c] = rcp
+        bk[6 * NC + c] = rs
+    # parallel strings on the bus: Thevenin equivalent, then the load
+    rstr = pv[P_RSTR]
+    g0 = 1.0 / (b_s0 + rstr)
+    g1 = 1.0 / (b_s1 + rstr)
+    rth = 1.0 / (g0 + g1)
+    vth = rth * (a_s0 * g0 + a_s1 * g1)
+    bms_open = x[S_BMS] > 0.5
+    ipl = 0.0 if bms_open else eff[E_IPL]
+    gpl = 0.0 if bms_open else eff[E_GPL]
+    pl = 0.0 if bms_open else p_load
+    qa = 1.0 + rth * gpl
+    qbb = vth - rth * ipl
+    disc = qbb * qbb - 4.0 * qa * rth * pl
+    if disc < 0.0:          # demand beyond the pack's maximum power: brown-out at V/2
+        vbus = qbb / (2.0 * qa)
+    else:
+        vbus = (qbb + math.sqrt(disc)) / (2.0 * qa)
+    i_s0 = (a_s0 - vbus) * g0
+    i_s1 = (a_s1 - vbus) * g1
+    ibus = i_s0 + i_s1
+    # update the cells with their string's current (eqs. 21-27, exact for the step)
+    e_out = 0.0
+    ta = pv[P_TA]
+    decay = math.exp(-H * pv[P_HAC] / pv[P_JT])
+    for c in range(NC):
+        i_c = i_s0 if c < CPS else i_s1
+        ib = i_c + bk[4 * NC + c]                                         # eq. 22
+        x[S_QB + c] -= ib * H                                             # eq. 25
+        qcp = x[S_QCP + c] * bk[c] + ib * bk[NC + c]                      # eqs. 23, 26
+        qcs = x[S_QCS + c] * bk[2 * NC + c] + ib * bk[3 * NC + c]         # eqs. 24, 27
+        x[S_QCP + c] = qcp
+        x[S_QCS + c] = qcs
+        v_new = cell_voltage(x, pv, eff, c)
+        x[S_VCELL + c] = v_new
+        e_out += v_new * i_c * H
+        # eq. 28 in progpy form: Joule heat of Rs and Rcp, loss to ambient, exact
+        vcp = qcp / ccp
+        vcs = qcs / csf
+        heat = pv[P_HCS] * vcs * vcs / bk[6 * NC + c] + pv[P_HCP] * vcp * vcp / bk[5 * NC + c]
+        t_inf = ta + heat / pv[P_HAC]
+        x[S_TB + c] = t_inf + (x[S_TB + c] - t_inf) * decay
+    led[L_BATT] += e_out
+    led[L_STR] += rstr * (i_s0 * i_s0 + i_s1 * i_s1) * H
+    led[L_PAR] += (ipl * vbus + gpl * vbus * vbus) * H
+    x[S_VBUS] = vbus
+    x[S_IBUS] = ibus
+    x[S_ISTR] = i_s0
+    x[S_ISTR + 1] = i_s1
+    x[S_IPL] = ipl + gpl * vbus
+    return vbus
+
+
+# ------------------------------------------------------------------ mechanics
+@njit
+def mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led):
+    """One backward-Euler step of wheels (eqs. 3-6), body (eqs. 1-2, v and omega
+    equations, 7-9), motor currents (eq. 10), PID, motor thermal (eqs. 12-13)."""
+    r = pv[P_RW]
+    mus = pv[P_MUS]
+    mugr = pv[P_MUGR]
+    jm = pv[P_JM]
+    d = pv[P_D]
+    cg = pv[P_COSG]
+    cd = d * cg                      # moment arm of a longitudinal wheel force (= b / 2)
+    kt = pv[P_KT]
+    kw = pv[P_KW]
+    res = pv[P_R]
+    ind = pv[P_L]
+    kp = pv[P_KP]
+    ki = pv[P_KI]
+    kd = pv[P_KD]
+    tf0 = pv[P_TF0]
+    trr0 = pv[P_TRR0]
+    t0 = tf0 + trr0
+    krr = pv[P_KRR]
+    eps = pv[P_EPS]
+    m = pv[P_M]
+    jz = pv[P_J]
+    ilim = pv[P_ILIM]
+    v_o = x[S_V]
+    om_o = x[S_OM]
+    # wk layout: 0 alpha, 4 beta, 8 delta, 12 c0, 16 c1, 20 V0, 24 G, 28 u, 32 sat (0 free,
+    #            +-1 voltage at +-V_B, +-2 current at +-limit), 36 powered,
+    #            40 s0, 44 s1, 48 omega_new (52-56: values at the battery step start, events)
+    for w in range(NW):
+        mode = eff[E_MODE + w]
+        powered = powered_bus and mode < 0.5 or powered_bus and mode > 1.5
+        wk[36 + w] = 1.0 if powered else 0.0
+        wk[28 + w] = cmd[w] if mode < 0.5 else 0.0
+        wk[32 + w] = 0.0
+        ow = x[S_W + w]
+        q = math.sqrt(ow * ow + eps * eps)
+        wk[40 + w] = ow / q                       # smooth sign(omega)
+        wk[44 + w] = eps * eps / (q * q * q)      # its derivative
+        u = wk[28 + w]
+        wk[20 + w] = kp * u + ki * (x[S_EI + w] + h * u) + kd * ow / h
+        wk[24 + w] = kp + ki * h + kd / h
+    sgn_side = (1.0, -1.0, 1.0, -1.0)
+    v = v_o
+    om = om_o
+    for _it in range(6):
+        sa = 0.0
+        sb = 0.0
+        sdl = 0.0
+        ssa = 0.0
+        ssb = 0.0
+        ssd = 0.0
+        for w in range(NW):
+            ow = x[S_W + w]
+            sat = wk[32 + w]
+            if wk[36 + w] > 0.5:
+                den_e = ind / h + res
+                if sat == 0.0:
+                    v0 = wk[20 + w]
+                    gg = wk[24 + w]
+                    c0 = (ind * x[S_I + w] / h + v0) / den_e
+                    c1 = (gg + kw) / den_e
+                elif abs(sat) < 1.5:                     # voltage saturated at +-V_B
+                    v0 = sat * vmax
+                    c0 = (ind * x[S_I + w] / h + v0) / den_e
+                    c1 = kw / den_e
+                else:                                   # controller current limit
+                    c0 = 0.5 * sat * ilim
+                    c1 = 0.0
+            else:
+                c0 = 0.0
+                c1 = 0.0
+            wk[12 + w] = c0
+            wk[16 + w] = c1
+            cv = eff[E_MUF + w] + krr
+            den = jm / h + kt * c1 + t0 * wk[44 + w] + cv + mus * r * r
+            al = (jm * ow / h + kt * c0 - t0 * (wk[40 + w] - wk[44 + w] * ow)) / den
+            be = r * mus / den
+            de = sgn_side[w] * r * mugr * cd / den
+            wk[w] = al
+            wk[4 + w] = be
+            wk[8 + w] = de
+            sa += al
+            sb += be
+            sdl += de
+            ssa += sgn_side[w] * al
+            ssb += sgn_side[w] * be
+            ssd += sgn_side[w] * de
+        # body: m dv/dt = sum F_s (+ the cos(gamma) F_gr term, identically 0 for equal F_gr)
+        #       J domega/dt = d cos(gamma) (F_sFR + F_sBR - F_sFL - F_sBL) - d sum F_gr
+        a11 = m / h + 4.0 * mus - mus * r * sb
+        a12 = -mus * r * sdl
+        b1 = m * v_o / h + mus * r * sa
+        a21 = cd * mus * r * ssb
+        a22 = jz / h + 4.0 * d * d * mugr + cd * mus * r * ssd
+        b2 = jz * om_o / h - cd * mus * r * ssa
+        det = a11 * a22 - a12 * a21
+        v = (b1 * a22 - a12 * b2) / det
+        om = (a11 * b2 - a21 * b1) / det
+        changed = False
+        for w in range(NW):
+            ow_new = wk[w] + wk[4 + w] * v + wk[8 + w] * om
+            wk[48 + w] = ow_new
+            sat = wk[32 + w]
+            if wk[36 + w] > 0.5 and abs(sat) != 1.0:
+                i_try = wk[12 + w] - wk[16 + w] * ow_new
+                if sat == 0.0:
+                    volt = wk[20 + w] - wk[24 + w] * ow_new
+                    if abs(i_try) > ilim:
+                        wk[32 + w] = 2.0 if i_try > 0.0 else -2.0
+                        changed = True
+                        continue
+                else:
+                    volt = i_try * (ind / h + res) - ind * x[S_I + w] / h + kw * ow_new
+                if volt > vmax:
+                    wk[32 + w] = 1.0
+                    changed = True
+                elif volt < -vmax:
+                    wk[32 + w] = -1.0
+                    changed = True
+        if not changed:
+            break
+    # commit wheels, currents, controller, thermal, ledger
+    eta_q = pv[P_PQ] if powered_bus else 0.0
+    cd_t = pv[P_CD]
+    hd_t = pv[P_HD]
+    cs_t = pv[P_CS]
+    ha_t = pv[P_HA]
+    ta = pv[P_TA]
+    rot = 4.0 * d * d * mugr * om * om
+    for w in range(NW):
+        ow_o = x[S_W + w]
+        ow = wk[48 + w]
+        i_new = wk[12 + w] - wk[16 + w] * ow
+        if wk[36 + w] > 0.5:
+            sat = wk[32 + w]
+            if sat == 0.0:
+                volt = wk[20 + w] - wk[24 + w] * ow
+                x[S_EI + w] += h * (wk[28 + w] - ow)       # conditional integration (anti-windup)
+            elif abs(sat) < 1.5:
+                volt = sat * vmax
+            else:
+                volt = i_new * (ind / h + res) - ind * x[S_I + w] / h + kw * ow
+        else:
+            volt = 0.0
+            i_new = 0.0
+            x[S_EI + w] = 0.0
+        p_el = volt * i_new
+        eta = eff[E_ETA + w]
+        # eq. 11 in its physical form: i_bw V_B = V_w i_w / eta when motoring (eta * V_w i_w
+        # when regenerating), plus the controller's logic supply
+        p_in = (p_el / eta if p_el >= 0.0 else p_el * eta) + eta_q
+        ein[w] += p_in * h
+        led[L_CTRL] += (p_in - p_el) * h
+        led[L_CU] += i_new * i_new * res * h
+        led[L_GEAR] += (kw - kt) * i_new * ow * h
+        ts = t0 * (wk[40 + w] + wk[44 + w] * (ow - ow_o))          # linearised smooth sign
+        if t0 > 0.0:
+            led[L_AXLE] += (tf0 / t0 * ts + eff[E_MUF + w] * ow) * ow * h
+            led[L_ROLL] += (trr0 / t0 * ts + krr * ow) * ow * h
+        else:
+            led[L_AXLE] += eff[E_MUF + w] * ow * ow * h
+            led[L_ROLL] += krr * ow * ow * h
+        fs = mus * (r * ow - v)                                      # eq. 1
+        led[L_SLIP] += fs * (r * ow - v + sgn_side[w] * cd * om) * h
+        rot -= sgn_side[w] * r * mugr * cd * om * ow
+        x[S_W + w] = ow
+        x[S_I + w] = i_new
+        x[S_VW + w] = volt
+        x[S_PHI + w] += h * ow
+        # eqs. 12-13, backward Euler (2x2)
+        q = i_new * i_new * res
+        m11 = cd_t / h + hd_t
+        m12 = -hd_t
+        m22 = cs_t / h + hd_t + ha_t
+        r1 = cd_t * x[S_TD + w] / h + q
+        r2 = cs_t * x[S_TS + w] / h + ha_t * ta
+        dt_ = m11 * m22 - m12 * m12
+        x[S_TD + w] = (r1 * m22 - m12 * r2) / dt_
+        x[S_TS + w] = (m11 * r2 - m12 * r1) / dt_
+    led[L_ROT] += rot * h
+    x[S_VDOT] = (v - v_o) / h
+    x[S_OMDOT] = (om - om_o) / h
+    th = x[S_TH]
+    thm = th + 0.5 * h * om
+    x[S_X] += h * v * math.cos(thm)                                  # eq. 7
+    x[S_Y] += h * v * math.sin(thm)                                  # eq. 8
+    x[S_TH] = th + h * om                                            # eq. 9
+    x[S_V] = v
+    x[S_OM] = om
+
+
+# --------------------------------------------------------------------- events
+@njit
+def check_events(x, pv, ev, wk, t0, H):
+    """First crossings of eqs. 41-45 and of the BMS cut-off. The crossing time is
+    interpolated linearly within the battery step (wk[52:57] holds the values at its
+    start: 4 winding temperatures, then the lowest cell voltage)."""
+    vmin = 1e9
+    cmin = 0
+    for c in range(NC):
+        if x[S_VCELL + c] < vmin:
+            vmin = x[S_VCELL + c]
+            cmin = c
+    veod = pv[P_VEOD]
+    if math.isnan(ev[EV_EOD]) and vmin < veod:
+        v_prev = wk[56]
+        frac = 1.0
+        if v_prev > veod and v_prev > vmin:
+            frac = (v_prev - veod) / (v_prev - vmin)
+        ev[EV_EOD] = t0 + frac * H
+        ev[EV_EOD_CELL] = cmin
+    tlim = pv[P_TLIM]
+    for w in range(NW):
+        td = x[S_TD + w]
+        if math.isnan(ev[EV_OT + w]) and td > tlim:
+            td_prev = wk[52 + w]
+            frac = 1.0
+            if td_prev < tlim and td > td_prev:
+                frac = (tlim - td_prev) / (td - td_prev)
+            ev[EV_OT + w] = t0 + frac * H
+    if x[S_BMS] < 0.5:
+        if vmin < pv[P_BMS]:
+            x[S_BMST] += H
+            if x[S_BMST] >= pv[P_BMSDLY] - TOL_T:
+                x[S_BMS] = 1.0
+                if math.isnan(ev[EV_BMS]):
+                    ev[EV_BMS] = t0 + H
+        else:
+            x[S_BMST] = 0.0
+
+
+@njit
+def stop_hit(ev, stop_mask):
+    """True when an event selected by stop_mask has fired."""
+    if (stop_mask & 1) and not math.isnan(ev[EV_EOD]):
+        return True
+    for w in range(NW):
+        if (stop_mask >> (1 + w)) & 1 and not math.isnan(ev[EV_OT + w]):
+            return True
+    if (stop_mask & 32) and not math.isnan(ev[EV_BMS]):
+        return True
+    return False
+
+
+@njit
+def advance(x, pv, ft, cmd, n_b, H, n_s, eff, ein, wk, bk, led, ev, stop_mask):
+    """Advance n_b battery steps of H s, n_s mechanical sub-steps each.
+
+    Returns the number of battery steps done (fewer than n_b when an event in
+    stop_mask fired: bit 0 EOD, bits 1-4 over-temperature FL..BR, bit 5 BMS)."""
+    h = H / n_s
+    for b in range(n_b):
+        t0 = x[S_T]
+        eval_faults(ft, t0, pv, eff)
+        apply_slow_faults(x, pv, ft, eff, t0, H)
+        powered_bus = x[S_BMS] < 0.5
+        vmax = x[S_VBUS] if powered_bus else 0.0
+        vmin = 1e9
+        for c in range(NC):
+            if x[S_VCELL + c] < vmin:
+                vmin = x[S_VCELL + c]
+        wk[56] = vmin
+        for w in range(NW):
+            ein[w] = 0.0
+            wk[52 + w] = x[S_TD + w]
+        for _s in range(n_s):
+            mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led)
+        p_load = 0.0
+        for w in range(NW):
+            p_load += ein[w]
+        vbus = battery_step(x, pv, eff, H, p_load / H, bk, led)
+        for w in range(NW):
+            x[S_IBW + w] = ein[w] / (H * vbus) if vbus > 1e-6 and powered_bus else 0.0
+        x[S_T] = t0 + H
+        check_events(x, pv, ev, wk, t0, H)
+        if stop_mask != 0 and stop_hit(ev, stop_mask):
+            return b + 1
+    return n_b
+
+
+# -------------------------------------------------------------------- sensors
+@njit
+def true_channels(x, sv, out):
+    """Noise-free sensor values (eqs. 29-40 and the electrical/thermal channels)."""
+    th = x[S_TH]
+    out[C_LAT] = sv[SV_LAT0] + math.degrees(math.atan(x[S_Y] / sv[SV_RE]))     # eq. 29
+    out[C_LON] = sv[SV_LON0] + math.degrees(math.atan(x[S_X] / sv[SV_RE]))     # eq. 30
+    out[C_ALT] = sv[SV_ALT0]                                                   # eq. 31
+    out[C_GYRO] = 0.0                                                          # eqs. 35-37
+    out[C_GYRO + 1] = 0.0
+    out[C_GYRO + 2] = x[S_OM]
+    hl = sv[SV_HALF_L]
+    out[C_ACC] = x[S_VDOT] * math.cos(th) + x[S_OMDOT] * hl * math.cos(th + 0.5 * math.pi)  # 32
+    out[C_ACC + 1] = x[S_VDOT] * math.sin(th) + x[S_OMDOT] * hl * math.sin(th + 0.5 * math.pi)
+    out[C_ACC + 2] = sv[SV_G]                                                  # eq. 34
+    mh = sv[SV_MAG] * math.cos(sv[SV_INCL])
+    out[C_MAG] = mh * math.sin(th + sv[SV_DECL])                               # eq. 38
+    out[C_MAG + 1] = mh * math.cos(th + sv[SV_DECL])                           # eq. 39
+    out[C_MAG + 2] = sv[SV_MAG] * math.sin(sv[SV_INCL])                        # eq. 40
+    for w in range(NW):
+        out[C_TMOT + w] = x[S_TS + w]
+        out[C_ENC + w] = math.floor(x[S_PHI + w] / (2.0 * math.pi) * sv[SV_CPR])
+        out[C_WSPD + w] = x[S_W + w]
+        out[C_IMOT + w] = x[S_IBW + w]
+    for c in range(NC):
+        out[C_TCELL + c] = x[S_TB + c]
+        out[C_VCELL + c] = x[S_VCELL + c]
+    out[C_IBUS] = x[S_IBUS]
+
+
+@njit
+def sense(x, sv, noise, sst, out):
+    """Noisy, quantised, rate-held readings. sst = [last sample time per group (NG),
+    held values (NCH)]; noise = NCH standard normals (always consumed)."""
+    t = x[S_T]
+    true_channels(x, sv, out)
+    for g in range(NG):
+        last = sst[g]
+        if math.isnan(last) or t - last >= sv[SV_PER + g] - TOL_T:
+            sst[g] = t
+            sst[NG + NCH + g] = 1.0
+        else:
+            sst[NG + NCH + g] = 0.0
+    for k in range(NCH):
+        g = G_CH[k]
+        if sst[NG + NCH + g] > 0.5:
+            val = out[k] + sv[SV_SIG + g] * noise[k]
+            q = sv[SV_RES + g]
+            if q > 0.0:
+                val = q * math.floor(val / q + 0.5)
+            sst[NG + k] = val
+        out[k] = sst[NG + k]
+
+
+# ----------------------------------------------------------------- bulk runs
+@njit
+def run(x, pv, ft, cmd, n_b, H, n_s, led, ev, stop_mask, sv, sst, noise, sens_out,
+        trace_idx, trace_every, trace_out):
+    """Advance n_b battery steps; optionally generate sensors every step
+    (sens_out rows > 0) and record state elements trace_idx every trace_every steps."""
+    eff = np.zeros(NE)
+    ein = np.zeros(NW)
+    wk = np.zeros(64)
+    bk = np.zeros(10 * NC)
+    n_sens = sens_out.shape[0]
+    n_tr = trace_out.shape[0]
+    done = 0
+    for b in range(n_b):
+        advance(x, pv, ft, cmd, 1, H, n_s, eff, ein, wk, bk, led, ev, stop_mask)
+        if b < n_sens:
+            sense(x, sv, noise[b], sst, sens_out[b])
+        if n_tr > 0 and (b + 1) % trace_every == 0:
+            r = (b + 1) // trace_every - 1
+            if r < n_tr:
+                for j in range(trace_idx.shape[0]):
+                    trace_out[r, j] = x[trace_idx[j]]
+        done = b + 1
+        if stop_mask != 0 and stop_hit(ev, stop_mask):
+            break
+    return done
+
+
+@njit
+def batch_advance(X, PV, FT, CMD, n_b, H, n_s, LED, EV, stop_mask, active):
+    """Advance every active rover (rows of X) by n_b battery steps of H."""
+    eff = np.zeros(NE)
+    ein = np.zeros(NW)
+    wk = np.zeros(64)
+    bk = np.zeros(10 * NC)
+    n = X.shape[0]
+    for j in range(n):
+        if active[j]:
+            k = advance(X[j], PV[j], FT[j], CMD[j], n_b, H, n_s, eff, ein, wk, bk, LED[j],
+                        EV[j], stop_mask)
+            if stop_mask != 0 and k < n_b:
+                active[j] = False
