@@ -1,6 +1,7 @@
 """Benchmark: locomotion-controller step time per sensor message (goal <= 1 ms median).
 
 Run:  python src/k11_core/benchmarks/bench_lc.py [--mission [SECONDS]] [--soc SOC] [--parasitic A]
+                                                  [--waypoints 1,6,3,5,2,8,10,7]
 Times LocomotionController.step (estimator + follower + controller) over synthetic
 20 Hz readings, the estimator update alone, the controller alone, and a bare
 filterpy EKF predict+update of the same size as a baseline. Prints median / p95 / max.
@@ -93,7 +94,7 @@ def main():
           f'{e_ms / s_ms:.0%}; goal <= 1 ms median: {"met" if s_ms <= 1.0 else "NOT met"}')
 
 
-def mission(max_s=None, seed=1, initial_soc=None, parasitic_a=0.0):
+def mission(max_s=None, seed=1, initial_soc=None, parasitic_a=0.0, order=None):
     """Reference mission closed loop (initial_soc None = the rover's nominal_initial_soc;
     parasitic_a > 0 injects that parasitic load at 50 s, as in paper 8.1)."""
     from k11_core.faults import FaultInjection
@@ -102,7 +103,7 @@ def mission(max_s=None, seed=1, initial_soc=None, parasitic_a=0.0):
     from k11_core.rover import RoverParameters, Simulator, straight_command
     p = RoverParameters.default()
     m = load_reference_mission()
-    length, order = shortest_open_tour(m)
+    length, order = shortest_open_tour(m, order)   # exact shortest order of the chosen ids
     sim = Simulator(p, seed=seed, initial_soc=initial_soc, sensor_rate_hz=20.0)
     if parasitic_a > 0.0:
         sim.inject(FaultInjection.checked('parasitic_load', parasitic_a, onset_time_s=50.0))
@@ -142,9 +143,11 @@ def mission(max_s=None, seed=1, initial_soc=None, parasitic_a=0.0):
     print(f'sim time {sim.t_s:.0f} s, state {status.state}, EOL events {sim.eol_events}')
     print(f'reached {[(i, round(t)) for i, t in pr.reached]}, reward {pr.reward_collected:.0f}')
     print(f'distance: true {true_distance:.0f} m, estimated {pr.distance_travelled_m:.0f} m')
-    print(f'battery energy per metre: mission {mission_j_per_m:.2f} J/m, straight line '
-          f'{straight_j_per_m:.2f} J/m (LC overhead {mission_j_per_m / straight_j_per_m - 1:.1%})')
+    print(f'battery energy per metre: mission {mission_j_per_m:.2f} J/m, straight line without '
+          f'faults {straight_j_per_m:.2f} J/m (ratio - 1: {mission_j_per_m / straight_j_per_m - 1:.1%})')
     for name, err, unit in (('position', pos[settled], 'm'), ('heading', head[settled], 'deg')):
+        if err.size == 0:
+            continue
         print(f'{name} error after 10 s: median {np.median(err):.3f} {unit}, p95 '
               f'{np.percentile(err, 95):.3f} {unit}, max {np.max(err):.3f} {unit}')
     print(f'LC step in the loop: median {np.median(step_ms):.4f} ms, p95 '
@@ -160,8 +163,13 @@ if __name__ == '__main__':
     parser.add_argument('--soc', type=float, default=None, help='initial SOC (default nominal)')
     parser.add_argument('--parasitic', type=float, default=0.0, metavar='A',
                         help='parasitic load injected at 50 s, A')
+    parser.add_argument('--waypoints', default=None, metavar='IDS',
+                        help='comma-separated waypoint ids to visit (default all), e.g. '
+                        '1,6,3,5,2,8,10,7 (the paper 8.1 reduced plan)')
     args = parser.parse_args()
     if args.mission is not None:
-        mission(args.mission or None, initial_soc=args.soc, parasitic_a=args.parasitic)
+        ids = [int(i) for i in args.waypoints.split(',')] if args.waypoints else None
+        mission(args.mission or None, initial_soc=args.soc, parasitic_a=args.parasitic,
+                order=ids)
     else:
         main()

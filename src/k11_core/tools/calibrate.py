@@ -249,13 +249,18 @@ def main() -> int:
     print(f'evaluation at 0.05 s / 0.01 s: {time.time() - t:.1f} s', file=sys.stderr)
     for k in list(FREE) + list(TIED):
         print(f'{k} = {getattr(p, k):.6g}')
-    extra = (f"\nMean pack current, nominal drive: {a['nominal_bus_current_a']:.3f} A; "
-             f"Fig. 8 load (BL friction x10, 0.5 m/s, from 22 % SOC): "
-             f"{a['fig8_mission_current_a']:.2f} A; the nominal 0.5 m/s drive from 22 % SOC "
-             f"reaches 3.0 V at {a['fig8_nominal_drive_eod_s']:.0f} s.")
-    extra += ('\nOther figures: ' + ', '.join(f'{k} = {a[k]:.0f}' for k in
-              ('prop_eod_05_s', 'prop_eod_04_s', 'robust_max_td_05_degc', 'prop_max_td_05_degc',
-               'prop_max_td_04_degc') if k in a))
+    extra = (f"\nFig. 8 (one cell from 22 % SOC to 3.0 V) under other loads: BL friction x10 at "
+             f"0.5 m/s with the proportional LC ({a['fig8_prop_current_a']:.2f} A pack) "
+             f"{a['fig8_prop_eod_s']:.0f} s; with the friction-robust LC "
+             f"({a['fig8_robust_current_a']:.2f} A) {a['fig8_robust_eod_s']:.0f} s. A cell reaches "
+             f"3.0 V at 1800 s from 22 % SOC at a constant {a['fig8_cell_current_for_1800s_a']:.3f} A "
+             f"per cell ({2 * a['fig8_cell_current_for_1800s_a']:.2f} A pack), "
+             f"{2 * a['fig8_cell_current_for_1800s_a'] / a['nominal_bus_current_a']:.1f} x the "
+             f"nominal mission current ({a['nominal_bus_current_a']:.3f} A) that rows 1-2 imply.")
+    extra += ('\nOther figures (s after the fault): ' + ', '.join(f'{k} = {a[k]:.0f}' for k in
+              ('prop_eod_05_s', 'prop_eod_04_s') if k in a)
+              + f"; peak BL winding temperature: proportional 0.5 / 0.4 m/s "
+              f"{a['prop_max_td_05_degc']:.0f} / {a['prop_max_td_04_degc']:.0f} degC.")
     text = table(a) + '\n' + extra
     print(text)
     if args.write:

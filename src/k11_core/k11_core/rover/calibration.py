@@ -35,7 +35,7 @@ class Target:
 TARGETS: List[Target] = [
     Target('nominal_eod_s', 4.54 * 3600.0, 'nominal EOD at 0.5 m/s (4.54 h)'),
     Target('parasitic_eod_s', 3.83 * 3600.0, '0.1 A parasitic load at 50 s: EOD (3.83 h)'),
-    Target('fig8_eod_s', 1800.0, 'Fig. 8: one cell from 22 % SOC reaches 3.0 V'),
+    Target('fig8_eod_s', 1800.0, 'Fig. 8: from 22 % SOC, nominal 0.5 m/s mission load: 3.0 V'),
     Target('prop_ot_05_s', 1423.0, 'BL friction x10, proportional LC 0.5 m/s: over-temp. after fault'),
     Target('prop_ot_04_s', 4084.0, 'same, 0.4 m/s: over-temperature after fault'),
     Target('prop_ot_03_s', math.inf, 'same, 0.3 m/s: no over-temperature'),
@@ -123,17 +123,34 @@ def evaluate(p: RoverParameters, H: float = 0.05, h: float = 0.01,
 
 
 def fig8(p: RoverParameters, H: float = 0.05, h: float = 0.01) -> Dict[str, float]:
-    """Fig. 8 from 22 % SOC under three loads: the nominal 0.5 m/s drive, the BL-friction
-    0.5 m/s proportional drive (the heaviest mission load of the paper), and the
-    constant pack current that Fig. 8's 1800 s implies."""
+    """Fig. 8 from 22 % SOC. The table's row uses the nominal mission load (0.5 m/s
+    straight drive); also reported: the heavier loads of the friction scenario (BL x10
+    from t = 0, proportional and friction-robust LC at 0.5 m/s) and the constant cell
+    current for which one cell from 22 % SOC reaches 3.0 V at 1800 s."""
+    from .cell import simulate_cell
+
     out = {}
-    out['fig8_nominal_drive_eod_s'] = straight_eod(p, 0.5, soc=FIG8_SOC, H=H, h=h)['eod_s']
-    fault = FaultInjection.checked('motor_friction:BL', 10.0, 0.0)
-    sim = _sim(p, FIG8_SOC, H, h, [fault])
-    res = sim.run(straight_command(p, 0.5), 40000.0, stop_on=['battery_eod'],
-                  trace=['bus_current'], trace_every=max(1, int(round(10.0 / H))))
-    out['fig8_eod_s'] = _first(sim, 'battery_eod')
-    out['fig8_mission_current_a'] = float(np.mean(res.trace['bus_current']))
+    nom = straight_eod(p, 0.5, soc=FIG8_SOC, H=H, h=h)
+    out['fig8_eod_s'] = nom['eod_s']
+    out['fig8_nominal_current_a'] = nom['mean_bus_current_a']
+    mu = np.full(4, p.axle_viscous_friction_nms)
+    mu[2] *= 10.0
+    for robust, tag in ((False, 'prop'), (True, 'robust')):
+        fault = FaultInjection.checked('motor_friction:BL', 10.0, 0.0)
+        sim = _sim(p, FIG8_SOC, H, h, [fault])
+        res = sim.run(straight_command(p, 0.5, mu, robust), 40000.0, stop_on=['battery_eod'],
+                      trace=['bus_current'], trace_every=max(1, int(round(10.0 / H))))
+        out[f'fig8_{tag}_eod_s'] = _first(sim, 'battery_eod')
+        out[f'fig8_{tag}_current_a'] = float(np.mean(res.trace['bus_current']))
+    lo, hi = 0.1, 3.0
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        eod = float(simulate_cell(np.full(int(4000 / 1.0), mid), 1.0, FIG8_SOC, p)['eod_s'])
+        if not math.isfinite(eod) or eod > 1800.0:
+            lo = mid
+        else:
+            hi = mid
+    out['fig8_cell_current_for_1800s_a'] = 0.5 * (lo + hi)
     return out
 
 

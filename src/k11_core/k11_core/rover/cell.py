@@ -14,6 +14,28 @@ from .model import initial_state
 from .params import RoverParameters
 
 
+@K.njit
+def _cell_loop(x, pv, eff, cur, dt, bk, led, v, soc, temp, veod, stop):
+    """Compiled loop of battery steps; returns (steps done, EOD time or NaN)."""
+    eod = np.nan
+    v_prev = x[LY.S_VCELL]
+    n = cur.shape[0]
+    for k in range(n):
+        eff[LY.E_IPL] = 2.0 * cur[k]
+        K.battery_step(x, pv, eff, dt, 0.0, bk, led)
+        v[k] = x[LY.S_VCELL]
+        f = x[LY.S_CAPF]
+        soc[k] = (f * pv[LY.P_CMAX] - f * pv[LY.P_QMAX] + x[LY.S_QB]) / (f * pv[LY.P_CMAX])
+        temp[k] = x[LY.S_TB]
+        if math.isnan(eod) and v[k] < veod:
+            frac = (v_prev - veod) / (v_prev - v[k]) if v_prev > veod else 1.0
+            eod = k * dt + frac * dt
+            if stop:
+                return k + 1, eod
+        v_prev = v[k]
+    return n, eod
+
+
 def simulate_cell(currents_a, dt_s: float, soc0: float = 1.0,
                   params: Optional[RoverParameters] = None,
                   stop_at_eod: bool = True) -> Dict[str, np.ndarray]:
@@ -32,28 +54,11 @@ def simulate_cell(currents_a, dt_s: float, soc0: float = 1.0,
     led = np.zeros(LY.NL)
     cur = np.asarray(currents_a, dtype=float)
     n = cur.size
-    t = np.empty(n)
     v = np.empty(n)
     soc = np.empty(n)
     temp = np.empty(n)
-    eod = math.nan
-    v_prev = x[LY.S_VCELL]
-    veod = p.cell_eod_voltage_v
-    done = n
-    for k in range(n):
-        eff[LY.E_IPL] = 2.0 * cur[k]
-        K.battery_step(x, pv, eff, dt_s, 0.0, bk, led)
-        t[k] = (k + 1) * dt_s
-        v[k] = x[LY.S_VCELL]
-        f = x[LY.S_CAPF]
-        soc[k] = (f * pv[LY.P_CMAX] - f * pv[LY.P_QMAX] + x[LY.S_QB]) / (f * pv[LY.P_CMAX])
-        temp[k] = x[LY.S_TB]
-        if math.isnan(eod) and v[k] < veod:
-            frac = (v_prev - veod) / (v_prev - v[k]) if v_prev > veod else 1.0
-            eod = k * dt_s + frac * dt_s
-            if stop_at_eod:
-                done = k + 1
-                break
-        v_prev = v[k]
-    return {'t': t[:done], 'v': v[:done], 'soc': soc[:done], 'temp_degc': temp[:done],
+    done, eod = _cell_loop(x, pv, eff, np.ascontiguousarray(cur), float(dt_s), bk, led, v, soc,
+                           temp, p.cell_eod_voltage_v, bool(stop_at_eod))
+    t = dt_s * np.arange(1, done + 1)
+    return {'t': t, 'v': v[:done], 'soc': soc[:done], 'temp_degc': temp[:done],
             'eod_s': np.float64(eod)}
