@@ -216,6 +216,12 @@ def test_initialises_only_with_gps_and_magnetometer():
     cmd, status = lc.step(SensorReading(stamp_s=0.0, gyro_rad_s=np.zeros(3)), 0.0)
     assert status.state == 'initialising' and np.all(cmd == 0.0)
     assert 'GPS' in status.message
+    # A GPS diagnosed faulty is not used to initialise either.
+    lc2 = make_lc()
+    lc2.set_faulty_sensors({'gps_longitude'})
+    good = reading_from_pose(0.0, 0.0, 0.0, 0.0, np.zeros(4), 0.0, np.random.default_rng(1))
+    assert lc2.step(good, 0.0)[1].state == 'initialising'
+    assert make_lc().step(good, 0.0)[1].state == 'idle'
 
 
 def test_no_plan_is_idle_with_zero_command():
@@ -264,9 +270,10 @@ def test_faulty_sensors_from_diagnosis_are_excluded_and_bad_ones_rejected():
         pose_channels_from_candidates([('sensor_bias:nope', 1.0)])
     lc = make_lc()
     lc.set_plan([wp(1, 40, 0)])
-    assert lc.set_faulty_sensors(channels) == (True, '')   # before the estimator exists
-    log = drive(lc, 3)
-    assert all('gps' not in row.pose.used for *_, row in log[1:])
+    drive(lc, 1)
+    assert lc.set_faulty_sensors(channels) == (True, '')
+    log = drive(lc, 3, seed=5)
+    assert all('gps' not in row.pose.used for *_, row in log)
     ok, reason = lc.set_faulty_sensors({'bus_current'})
     assert not ok and 'bus_current' in reason and lc.faulty_sensors == {'gps_latitude'}
     assert lc.set_faulty_sensors(set())[0]
@@ -285,3 +292,30 @@ def test_stop_holds_the_rover_and_resume_continues():
     lc.resume()
     log = drive(lc, 1, seed=3)
     assert log[-1][4].state == 'drive' and np.any(log[-1][3] != 0.0)
+
+
+def test_fuzzed_inputs_never_give_a_nan_or_oversized_command():
+    rng = np.random.default_rng(2024)
+    lc = make_lc(x0=[0.0, 0.0, 0.0, 0.0, 0.0])          # explicit x0: no initialisation wait
+    lc.set_plan([wp(1, 30, 5), wp(2, -10, 40)])
+    garbage = [math.nan, math.inf, -math.inf, 1e300, -1e300, 0.0]
+    rejected_plans = 0
+    for k in range(2000):
+        t = 0.05 * k
+        r = reading_from_pose(t, 0.01 * k, 0.0, 0.1, np.full(4, 2.0), 0.0, rng)
+        for _ in range(rng.integers(0, 4)):
+            channel = rng.choice(['gps_latitude', 'gps_longitude', 'mag_x', 'mag_y', 'gyro_z',
+                                  'wheel_speed_FL', 'wheel_speed_BR'])
+            r = r.with_channel(str(channel), float(rng.choice(garbage)))
+        if k % 97 == 0:
+            ok, _ = lc.set_plan([wp(int(i), float(rng.normal(0, 50)), float(rng.normal(0, 50)),
+                                    float(rng.choice([0.3, 0.5, math.nan, 2.0])))
+                                 for i in rng.choice(10, 3, replace=False)])
+            rejected_plans += not ok
+        if k % 131 == 0:
+            lc.set_diagnosis({'BL': float(rng.choice([1.0, 10.0, 50.0, math.nan]))})
+        cmd, status = lc.step(r, t)
+        assert cmd.shape == (4,) and np.all(np.isfinite(cmd)), (k, cmd)
+        assert np.max(np.abs(cmd)) <= MAX_W, (k, cmd)
+        assert status.pose is None or np.all(np.isfinite(status.pose.covariance))
+    assert rejected_plans > 0

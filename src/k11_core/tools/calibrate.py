@@ -223,15 +223,34 @@ def write_params(p: RoverParameters) -> None:
     open(PARAMS_PY, 'w', encoding='utf-8').write(new)
 
 
+def param_table() -> str:
+    rows = ['| parameter | value | unit | reasoning |', '|---|---|---|---|']
+    group = None
+    for name, value, unit, grp, why in RoverParameters.describe():
+        if grp != group:
+            rows.append(f'| **{grp}** | | | |')
+            group = grp
+        cal = ' *(calibrated)*' if name in FREE or name in TIED else ''
+        rows.append(f'| `{name}` | {value:.6g} | {unit} | {why}{cal} |')
+    return '\n'.join(rows)
+
+
+def _replace_block(src: str, tag: str, text: str) -> str:
+    start, end = f'<!-- {tag} -->', f'<!-- /{tag} -->'
+    if start not in src or end not in src:
+        return src
+    a, rest = src.split(start, 1)
+    _, b = rest.split(end, 1)
+    return a + start + '\n' + text + '\n' + end + b
+
+
 def write_readme(text: str) -> None:
     if not os.path.exists(README):
         return
     src = open(README, encoding='utf-8').read()
-    start, end = '<!-- CALIBRATION-TABLE -->', '<!-- /CALIBRATION-TABLE -->'
-    if start in src and end in src:
-        a, rest = src.split(start, 1)
-        _, b = rest.split(end, 1)
-        open(README, 'w', encoding='utf-8').write(a + start + '\n' + text + '\n' + end + b)
+    src = _replace_block(src, 'CALIBRATION-TABLE', text)
+    src = _replace_block(src, 'PARAM-TABLE', param_table())
+    open(README, 'w', encoding='utf-8').write(src)
 
 
 def main() -> int:

@@ -128,6 +128,10 @@ class EstimatorNoise:
     mag_heading_std_rad: float = math.radians(1.0)
     odometry_speed_std_m_s: float = 0.03
     gyro_std_rad_s: float = 0.01
+    max_plausible_wheel_speed_rad_s: float = 100.0
+    """Wheel-speed readings beyond this are treated as absent (a broken channel, not motion)."""
+    max_plausible_yaw_rate_rad_s: float = 35.0
+    """Gyro z readings beyond this (a phone gyro's full scale) are treated as absent."""
 
     def process_covariance(self, dt_s: float) -> np.ndarray:
         """Q for a step of dt_s (s): diagonal, plus the v/omega -> pose coupling ignored."""
@@ -307,7 +311,10 @@ class PoseEstimator:
         ekf.F = F
         ekf.Q = self.noise.process_covariance(dt)
         ekf.dt_s = dt
+        x_prior, P_prior = ekf.x.copy(), ekf.P.copy()
         ekf.predict()
+        if not (np.all(np.isfinite(ekf.x)) and np.all(np.isfinite(ekf.P))):
+            ekf.x, ekf.P = x_prior, P_prior     # absurd time jump: keep the last estimate
         self._t_s = t_s
 
     def update(self, reading: SensorReading, t_s: Optional[float] = None) -> PoseEstimate:
@@ -362,11 +369,15 @@ class PoseEstimator:
         if off:
             wheels = np.array([math.nan if f'wheel_speed_{w}' in off else s
                                for w, s in zip(WHEELS, wheels)])
+        plausible = np.abs(wheels) <= self.noise.max_plausible_wheel_speed_rad_s
+        if not np.all(plausible):
+            wheels = np.where(plausible, wheels, math.nan)
         v = odometry_speed(wheels, geo.wheel_radius_m)
         if math.isfinite(v):
             groups.append(('odometry', [v], [3], [_V]))
         gyro = np.asarray(reading.gyro_rad_s, dtype=float)
-        if gyro.size >= 3 and math.isfinite(gyro[2]) and 'gyro_z' not in off:
+        if gyro.size >= 3 and abs(gyro[2]) <= self.noise.max_plausible_yaw_rate_rad_s \
+                and 'gyro_z' not in off:
             groups.append(('gyro', [float(gyro[2])], [4], [_W]))
         return groups
 
@@ -384,8 +395,13 @@ class PoseEstimator:
             return r
 
         ekf = self._ekf
+        x_prior, P_prior = ekf.x.copy(), ekf.P.copy()
         ekf.dim_z = len(cols)
         ekf.update(z, lambda s: H, lambda s: H @ s, R=R, residual=residual)
+        if not (np.all(np.isfinite(ekf.x)) and np.all(np.isfinite(ekf.P))):
+            # Last line of defence: never let a numerical failure poison the state.
+            ekf.x, ekf.P = x_prior, P_prior
+            return
         ekf.x[_TH] = float(wrap_angle(ekf.x[_TH]))
 
 

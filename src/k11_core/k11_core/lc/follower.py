@@ -296,7 +296,6 @@ class LocomotionController:
         self._multipliers: Dict[str, float] = {}
         self._friction = friction_coefficients(self.nominal_friction_nms, {})
         self._last_fresh_t: Optional[float] = None
-        self._last_guidance: Optional[Guidance] = None
         self._stop_reason = ''
 
     @classmethod
@@ -409,7 +408,10 @@ class LocomotionController:
                                              f'reading stamped {stamp:.3f} s is {t_s - stamp:.2f}'
                                              f' s old; commanding 0')
         if self.estimator is None:
-            self.estimator = PoseEstimator.from_first_reading(reading, self.noise, self.geometry,
+            usable = reading
+            for channel in self._excluded_channels:    # never initialise from a faulty sensor
+                usable = usable.with_channel(channel, math.nan)
+            self.estimator = PoseEstimator.from_first_reading(usable, self.noise, self.geometry,
                                                               self._P0)
             if self.estimator is not None:
                 self.estimator.set_excluded_channels(self._excluded_channels)
@@ -423,7 +425,6 @@ class LocomotionController:
         elif self._last_fresh_t is None or t_s - self._last_fresh_t > self.params.stale_timeout_s:
             return self.check_stale(t_s)
         guidance = self.follower.update(pose, t_s)
-        self._last_guidance = guidance
         if self._stop_reason:
             return np.zeros(4), self._status(t_s, 'stopped', pose, guidance, self._stop_reason,
                                              guidance.events)

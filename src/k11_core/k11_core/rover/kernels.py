@@ -235,7 +235,7 @@ def battery_step(x, pv, eff, H, p_load, bk, led):
         vbus = (qbb + math.sqrt(disc)) / (2.0 * qa)
     i_s0 = (a_s0 - vbus) * g0
     i_s1 = (a_s1 - vbus) * g1
-    ibus = i_s0 + i_s1
+    ibus = 0.0 if bms_open else i_s0 + i_s1
     # update the cells with their string's current (eqs. 21-27, exact for the step)
     e_out = 0.0
     ta = pv[P_TA]

@@ -64,9 +64,9 @@ class RoverParameters:
     rover_width_m: float = _p(1.1, 'm', POS, 'body', 'Paper 3.1; used as the track b of eqs. 2-6.')
     wheel_radius_m: float = _p(0.2, 'm', POS, 'body',
                                '0.4 m diameter wheels fit a 0.63 m tall chassis (Fig. 1 proportions).')
-    wheel_inertia_kg_m2: float = _p(0.14, 'kg m^2', POS, 'body',
+    wheel_inertia_kg_m2: float = _p(0.13, 'kg m^2', POS, 'body',
                                     'J_m of eqs. 3-6: wheel and tyre (4 kg ring at 0.2 m, 0.12) plus the motor '
-                                    'rotor reflected through the gearhead (5.4e-5 kg m^2 x 19^2 = 0.02).')
+                                    'rotor reflected through the gearhead (5.4e-5 kg m^2 x 13^2 = 0.01).')
     slip_friction_n_s_m: float = _p(_c('slip_friction_n_s_m', 60.0), 'N s/m', POS, 'body',
                                     'mu_s of eq. 1 (calibrated). Soft: the paper\'s friction-robust '
                                     'controller (eqs. 52-55) only pays off when mu_s r_w^2 is of the order of '
@@ -77,7 +77,7 @@ class RoverParameters:
                                           'cos^2(gamma) = 38 % of the kinematic skid-steer rate.')
     axle_static_friction_nm: float = _p(0.15, 'N m', NONNEG, 'body',
                                         'tau_f0: gearhead + bearing no-load torque at the wheel (motor no-load '
-                                        'current 0.07 A x 0.093 N m/A x 19, plus seals).')
+                                        'current 0.07 A x 0.093 N m/A x 13, plus seals and bearings).')
     axle_viscous_friction_nms: float = _p(_c('axle_viscous_friction_nms', 0.6), 'N m s/rad', POS, 'body',
                                           'mu_f of eqs. 3-6 (calibrated): gearhead churning and bearing '
                                           'viscous loss. The fault motor_friction multiplies it.')
@@ -92,9 +92,10 @@ class RoverParameters:
 
     # ---------------------------------------------------------------- motors
     motor_torque_constant_nm_a: float = _p(_c('motor_torque_constant_nm_a', 1.77), 'N m/A', POS, 'motor',
-                                           'k_tau at the wheel (calibrated): a 48 V, 250 W graphite-brush '
-                                           'motor (0.093 N m/A) on a 19:1 planetary gearhead; gearhead loss is '
-                                           'lumped into the axle friction.')
+                                           'k_tau at the wheel (calibrated, at the fit\'s lower bound 1.2): a '
+                                           '48 V, 250 W graphite-brush motor (0.093 N m/A) on a 13:1 planetary '
+                                           'gearhead; gearhead loss is lumped into the axle friction. Low: the '
+                                           'paper\'s friction-fault figures need copper loss to dominate.')
     motor_back_emf_v_s_rad: float = _p(_c('motor_back_emf_v_s_rad', 1.77), 'V s/rad', POS, 'motor',
                                        'k_omega at the wheel; equal to k_tau (SI, lossless transducer).')
     motor_resistance_ohm: float = _p(1.0, 'ohm', POS, 'motor', 'R: terminal resistance ~1 ohm (brief).')
@@ -104,7 +105,8 @@ class RoverParameters:
                                       'eta of eq. 11: PWM H-bridge efficiency at light load.')
     controller_quiescent_power_w: float = _p(_c('controller_quiescent_power_w', 0.5), 'W', NONNEG, 'motor',
                                              'Logic supply of each digital motion controller, drawn from the '
-                                             'bus while the pack is connected (calibrated, 0-2 W).')
+                                             'bus while the pack is connected (calibrated within 0.01-2 W; the '
+                                             'fit drives it to its lower bound).')
     controller_current_limit_a: float = _p(15.0, 'A', POS, 'motor',
                                            'Winding current limit of the motion controller (250 W, '
                                            '48 V: ~5 A continuous, 15 A peak).')
@@ -168,8 +170,8 @@ class RoverParameters:
     mag_field_ut: float = _p(48.5, 'uT', POS, 'sensors', 'M of eqs. 38-40: total field at Moffett Field.')
     mag_declination_rad: float = _p(0.2304, 'rad', ANGLE, 'sensors', 'theta_d: 13.2 deg east (2013).')
     mag_inclination_rad: float = _p(1.0664, 'rad', ANGLE, 'sensors', 'theta_i: 61.1 deg.')
-    encoder_counts_per_rev: float = _p(38000.0, 'counts/rev', POSINT, 'sensors',
-                                       '500-line quadrature encoder (2000 counts) on the motor x 19:1.')
+    encoder_counts_per_rev: float = _p(26000.0, 'counts/rev', POSINT, 'sensors',
+                                       '500-line quadrature encoder (2000 counts) on the motor x 13:1.')
     noise_gps_m: float = _p(2.5, 'm', NONNEG, 'sensors', 'Phone GPS horizontal sigma.')
     res_gps_deg: float = _p(1e-7, 'deg', NONNEG, 'sensors', 'Lat/lon resolution (NMEA 7 decimals).')
     rate_gps_hz: float = _p(1.0, 'Hz', POS, 'sensors', 'Phone GPS fix rate; held between fixes.')
