@@ -34,10 +34,12 @@ from k11_core.mission import load_mission, shortest_open_tour, REFERENCE_MISSION
 from k11_core.report import RunRecord, plot_run, samples_row, summary_text
 from k11_core.rover import load_scenario
 from k11_core.rover.scenario import scenario_dir
-from k11_msgs.msg import GroundTruth, MissionProgress, Waypoint, WaypointList
+from k11_msgs.msg import (Diagnosis, FaultCandidate, GroundTruth, MissionProgress, Waypoint,
+                          WaypointList)
 from nav_msgs.msg import Odometry
 from rclpy.executors import ExternalShutdownException
 
+RECORD_PERIOD_S = 1.0  # simulated s between recorded samples (plots, summary)
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -59,6 +61,10 @@ def parse_args(argv):
     p.add_argument('--domain-id', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', 42)))
     p.add_argument('--wall-timeout', type=float, default=3600.0,
                    help='give up after this much wall time, s')
+    p.add_argument('--oracle-diagnosis', type=float, default=None, metavar='DELAY_S',
+                   help='publish a perfect diagnosis (the simulator\'s true faults, status '
+                        'IDENTIFIED, diagnoser "oracle") DELAY_S after each onset; isolates '
+                        'LC/PX/DM evaluation from diagnosis errors (default: off)')
     p.add_argument('--quiet', action='store_true', help='no progress lines')
     return p.parse_args(argv)
 
@@ -92,11 +98,42 @@ def stop_process(proc):
             proc.wait()
 
 
+class OracleDiagnoser:
+    """A perfect diagnoser from ground truth, for evaluating the rest of the graph."""
+
+    def __init__(self, node, delay_s):
+        self.delay_s = delay_s
+        self.published = ()
+        self.pub = node.create_publisher(Diagnosis, topics.DIAGNOSIS, topics.LATCHED_QOS)
+
+    def update(self, truth_msg):
+        t_s = time_to_seconds(truth_msg.header.stamp)
+        known = tuple(sorted((f.fault_id, f.final_magnitude, f.onset_time_s)
+                             for f in truth_msg.active_faults
+                             if f.onset_time_s + self.delay_s <= t_s))
+        if known == self.published:
+            return
+        self.published = known
+        msg = Diagnosis(diagnoser='oracle', status=Diagnosis.STATUS_IDENTIFIED if known
+                        else Diagnosis.STATUS_NOMINAL)
+        msg.header.stamp = truth_msg.header.stamp
+        if known:
+            first = min(onset for _, _, onset in known) + self.delay_s
+            msg.detection_time = seconds_to_time(first)
+            msg.isolation_time = seconds_to_time(first)
+        for fault_id, magnitude, _ in known:
+            msg.candidates.append(FaultCandidate(fault_id=fault_id, magnitude=magnitude,
+                                                 magnitude_std=0.0, weight=1.0 / len(known)))
+        self.pub.publish(msg)
+
+
 class Recorder:
     """Collects what the run did from the graph (runs in this process)."""
 
-    def __init__(self, node):
+    def __init__(self, node, oracle=None):
+        self.oracle = oracle
         self.rows = []
+        self.next_row_s = 0.0
         self.reached = []
         self.eol_events = []
         self.faults = {}
@@ -124,10 +161,19 @@ class Recorder:
 
     def on_truth(self, msg):
         self.truth = msg
+        if self.oracle is not None:
+            self.oracle.update(msg)
+        self.eol_events = [(e.event, e.time_s, e.detail) for e in msg.eol_events]
+        for f in msg.active_faults:
+            self.faults[f.fault_id] = (f.fault_id, f.final_magnitude, f.onset_time_s)
+        t_s = time_to_seconds(msg.header.stamp)
+        if t_s < self.next_row_s - 1e-9:
+            return
+        self.next_row_s = t_s + RECORD_PERIOD_S
         est = self.estimate
         half = len(msg.cell_soc) // 2
         values = {
-            't_s': time_to_seconds(msg.header.stamp), 'x_m': msg.x_m, 'y_m': msg.y_m,
+            't_s': t_s, 'x_m': msg.x_m, 'y_m': msg.y_m,
             'theta_rad': msg.theta_rad, 'v_m_s': msg.v_m_s,
             'est_x_m': est[0] if est else math.nan, 'est_y_m': est[1] if est else math.nan,
             'est_theta_rad': est[2] if est else math.nan,
@@ -142,9 +188,6 @@ class Recorder:
             values[f'winding_temp_{w}_degc'] = msg.winding_temp_degc[k]
             values[f'surface_temp_{w}_degc'] = msg.surface_temp_degc[k]
         self.rows.append(samples_row(values))
-        self.eol_events = [(e.event, e.time_s, e.detail) for e in msg.eol_events]
-        for f in msg.active_faults:
-            self.faults[f.fault_id] = (f.fault_id, f.final_magnitude, f.onset_time_s)
 
 
 def plan_message(mission, order, speed, plan_id):
@@ -191,7 +234,9 @@ def main(argv=None):
 
     rclpy.init(domain_id=args.domain_id)
     node = rclpy.create_node('k11_mission_runner')
-    recorder = Recorder(node)
+    oracle = (OracleDiagnoser(node, args.oracle_diagnosis)
+              if args.oracle_diagnosis is not None else None)
+    recorder = Recorder(node, oracle)
     pub_plan = node.create_publisher(WaypointList, topics.PLAN, topics.LATCHED_QOS)
     pub_goals = node.create_publisher(WaypointList, topics.MISSION_GOALS, topics.LATCHED_QOS)
     pub_goals.publish(goals_message(mission))
@@ -203,7 +248,8 @@ def main(argv=None):
             'odometry_period_s': 1.0}, log_dir, env),
         'sim': start_process('k11_sim', 'sim_node', {
             'scenario_file': scenario_file, 'time_mode': 'lockstep',
-            'truth_rate_hz': 1.0, 'mirror_rate_hz': 1.0,
+            # The oracle needs truth often enough to honour its delay.
+            'truth_rate_hz': 4.0 if oracle is not None else 1.0, 'mirror_rate_hz': 1.0,
             'duration_s': args.max_sim_time}, log_dir, env),
     }
     wall_start = time.monotonic()
