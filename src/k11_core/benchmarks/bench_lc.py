@@ -144,7 +144,8 @@ def mission(max_s=None, seed=1, initial_soc=None, parasitic_a=0.0, order=None):
     print(f'reached {[(i, round(t)) for i, t in pr.reached]}, reward {pr.reward_collected:.0f}')
     print(f'distance: true {true_distance:.0f} m, estimated {pr.distance_travelled_m:.0f} m')
     print(f'battery energy per metre: mission {mission_j_per_m:.2f} J/m, straight line without '
-          f'faults {straight_j_per_m:.2f} J/m (ratio - 1: {mission_j_per_m / straight_j_per_m - 1:.1%})')
+          f'faults {straight_j_per_m:.2f} J/m '
+          f'(ratio - 1: {mission_j_per_m / straight_j_per_m - 1:.1%})')
     for name, err, unit in (('position', pos[settled], 'm'), ('heading', head[settled], 'deg')):
         if err.size == 0:
             continue

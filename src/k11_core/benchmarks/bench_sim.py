@@ -36,8 +36,8 @@ from k11_core.rover import Simulator
 from k11_core.rover.cell import simulate_cell
 import numpy as np
 t_import = time.perf_counter() - t
-sim = Simulator(seed=1)
-t = time.perf_counter(); sim.step([2.5] * 4, 0.05); sim.sensors(); sim.run([2.5] * 4, 1.0)
+t = time.perf_counter()
+sim = Simulator(seed=1); sim.step([2.5] * 4, 0.05); sim.sensors(); sim.run([2.5] * 4, 1.0)
 t_first = time.perf_counter() - t
 print(t_import, t_first)
 '''

@@ -121,7 +121,8 @@ def _waypoint(entry: Mapping, where: str, reward_required: bool) -> Waypoint:
     _check_keys(entry, keys, keys if reward_required else keys[:3], where)
     wid = _integer_id(entry['id'], where)
     where = f'{where} (id {wid})'
-    return Waypoint(wid, _number(entry['x_m'], f'{where}.x_m'), _number(entry['y_m'], f'{where}.y_m'),
+    return Waypoint(wid, _number(entry['x_m'], f'{where}.x_m'),
+                    _number(entry['y_m'], f'{where}.y_m'),
                     _number(entry.get('reward', 0.0), f'{where}.reward', allow_negative=False))
 
 

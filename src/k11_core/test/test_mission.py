@@ -1,11 +1,10 @@
 """Mission loader validation and the reference mission's constraints (paper §8)."""
 import itertools
-import math
 
 import pytest
 import yaml
 
-from k11_core.mission import (REFERENCE_MISSION_PATH, Mission, MissionError, Waypoint,
+from k11_core.mission import (REFERENCE_MISSION_PATH, MissionError, Waypoint,
                               load_mission, load_reference_mission, mission_from_dict,
                               path_length_m, shortest_open_tour)
 

@@ -39,7 +39,7 @@ FREE_ENERGY = {
     'axle_viscous_friction_nms': (0.05, 3.0, 'gearhead + bearing viscous loss at the wheel'),
     'slip_friction_n_s_m': (10.0, 3000.0, 'loose sand (soft) to firm ground (stiff)'),
     'controller_quiescent_power_w': (0.01, 2.0, 'logic supply of a digital motion controller'),
-    'nominal_initial_soc': (0.35, 0.85, 'REFERENCE.md 1: about 57 %'),
+    'nominal_initial_soc': (0.35, 0.80, 'well below full charge (REFERENCE.md 1: ~57 % to first order)'),
 }
 # Stage 2 (thermal, with the energy parameters fixed)
 FREE_THERMAL = {
@@ -56,6 +56,7 @@ ENERGY_KEYS = ['nominal_eod_s', 'parasitic_eod_s', 'prop_eod_03_s', 'robust_eod_
 # they are the least model-dependent figures, so they weigh most.
 ENERGY_WEIGHTS = {'nominal_eod_s': 10.0, 'parasitic_eod_s': 10.0}
 THERMAL_KEYS = ['prop_ot_05_s', 'prop_ot_04_s']
+PROP04_EOD_MIN = 4120.0   # s after the fault: EOD of the 0.4 m/s friction drive after its OT
 TD_MARGIN = 68.0     # keep 'never' cases at least 2 degC under the 70 degC limit
 
 
@@ -72,7 +73,8 @@ def energy_figures(p: RoverParameters, H: float, h: float):
     a = {'nominal_eod_s': straight_eod(p, 0.5, H=H, h=h)['eod_s'],
          'parasitic_eod_s': straight_eod(
              p, 0.5, faults=[FaultInjection.checked('parasitic_load', 0.1, 50.0)], H=H, h=h)['eod_s'],
-         'prop_eod_03_s': friction_drive(p, 0.3, False, H, h)['eod_s']}
+         'prop_eod_03_s': friction_drive(p, 0.3, False, H, h)['eod_s'],
+         'prop_eod_04_s': friction_drive(p, 0.4, False, H, h)['eod_s']}
     for s, tag in ((0.5, '05'), (0.4, '04'), (0.3, '03')):
         a[f'robust_eod_{tag}_s'] = friction_drive(p, s, True, H, h)['eod_s']
     return a
@@ -177,7 +179,11 @@ def fit(base: RoverParameters, H: float = 1.0, h: float = 0.25, max_nfev: int = 
     p = base
     if 'energy' in stages:
         def energy_res(q):
-            return residuals(energy_figures(q, H, h), ENERGY_KEYS, ENERGY_WEIGHTS)
+            a = energy_figures(q, H, h)
+            r = residuals(a, ENERGY_KEYS, ENERGY_WEIGHTS)
+            # the paper's 0.4 m/s over-temperature (4084 s) comes before that drive's EOD
+            gap = max(0.0, math.log(PROP04_EOD_MIN / a['prop_eod_04_s']))
+            return np.append(r, 10.0 * gap)
 
         p, n1, c1 = _lsq(energy_res, list(FREE_ENERGY), p, max_nfev)
         print(f'fit: energy stage {n1} evaluations, cost {c1:.5f}', file=sys.stderr)

@@ -11,7 +11,8 @@ from .controllers import (FrictionDiagnosis, differential_factors, differential_
                           friction_coefficients, friction_multipliers_from_candidates,
                           pose_channels_from_candidates,
                           proportional_command, proportional_side_speeds, saturate_side_speeds)
-from .estimator import (DEFAULT_P0, POSE_CHANNELS, EstimatorNoise, PoseEstimate, PoseEstimator, SensorGeometry,
+from .estimator import (DEFAULT_P0, POSE_CHANNELS, EstimatorNoise, PoseEstimate, PoseEstimator,
+                        SensorGeometry,
                         gps_to_local, local_to_gps, magnetometer_heading, odometry_speed,
                         wrap_angle)
 from .follower import (FollowerParams, Guidance, LcStatus, LocomotionController, PlanWaypoint,

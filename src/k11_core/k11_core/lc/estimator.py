@@ -217,9 +217,11 @@ class PoseEstimator:
         x0 = np.array(x0, dtype=float).reshape(-1)
         P0 = np.array(P0, dtype=float)
         if x0.shape != (N_STATE,) or not np.all(np.isfinite(x0)):
-            raise ValueError(f'x0 must be {N_STATE} finite numbers {STATE_NAMES}, got {x0.tolist()}')
+            raise ValueError(f'x0 must be {N_STATE} finite numbers {STATE_NAMES}, '
+                             f'got {x0.tolist()}')
         if P0.shape != (N_STATE, N_STATE) or not np.all(np.isfinite(P0)):
-            raise ValueError(f'P0 must be a finite {N_STATE}x{N_STATE} matrix, got shape {P0.shape}')
+            raise ValueError(f'P0 must be a finite {N_STATE}x{N_STATE} matrix, '
+                             f'got shape {P0.shape}')
         if not np.allclose(P0, P0.T) or np.min(np.linalg.eigvalsh(P0)) <= 0.0:
             raise ValueError('P0 must be symmetric positive definite')
         if t0_s is not None and not math.isfinite(t0_s):
@@ -247,15 +249,19 @@ class PoseEstimator:
     @classmethod
     def from_first_reading(cls, reading: SensorReading, noise: EstimatorNoise,
                            geometry: SensorGeometry, P0=None) -> Optional['PoseEstimator']:
-        """Initialise at the pose the reading's GPS and magnetometer give (None if absent)."""
+        """Initialise at the pose the reading's GPS and magnetometer give (None if absent).
+
+        P0 None: DEFAULT_P0 with the GPS and magnetometer variances for x, y, theta.
+        """
         pose = measured_pose(reading, geometry)
         if pose is None:
             return None
         x, y, th = pose
-        P0 = DEFAULT_P0.copy() if P0 is None else P0
-        P0 = np.array(P0, dtype=float)
-        P0[0, 0] = P0[1, 1] = noise.gps_std_m ** 2
-        P0[2, 2] = noise.mag_heading_std_rad ** 2
+        if P0 is None:
+            # One GPS fix and one magnetometer sample: their own noise is the uncertainty.
+            P0 = DEFAULT_P0.copy()
+            P0[0, 0] = P0[1, 1] = noise.gps_std_m ** 2
+            P0[2, 2] = noise.mag_heading_std_rad ** 2
         t0 = reading.stamp_s if math.isfinite(reading.stamp_s) else None
         est = cls([x, y, th, 0.0, 0.0], P0, noise, geometry, t0_s=t0)
         est._last_gps = (reading.gps_latitude_deg, reading.gps_longitude_deg)

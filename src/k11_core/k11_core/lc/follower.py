@@ -21,7 +21,7 @@ Guidance rules (all parameters in ``FollowerParams``):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -286,7 +286,8 @@ class LocomotionController:
         self.max_wheel_speed_rad_s = float(max_wheel_speed_rad_s)
         self.nominal_friction_nms = float(nominal_friction_nms)
         self.controller_choice = controller
-        self.follower = WaypointFollower(params, self.max_wheel_speed_rad_s * geometry.wheel_radius_m)
+        self.follower = WaypointFollower(
+            params, self.max_wheel_speed_rad_s * geometry.wheel_radius_m)
         self._P0 = P0
         self.estimator: Optional[PoseEstimator] = None
         if x0 is not None:

@@ -26,13 +26,13 @@ POS, NONNEG, FRAC, UNIT, ANY, POSINT, ANGLE = 'pos', 'nonneg', 'frac', 'unit', '
 # --- CALIBRATED (written by tools/calibrate.py; edit by re-running it) ---
 CALIBRATED: Dict[str, float] = {
     'motor_torque_constant_nm_a': 1.2,
-    'axle_viscous_friction_nms': 0.432945,
+    'axle_viscous_friction_nms': 0.432946,
     'slip_friction_n_s_m': 108.836,
     'controller_quiescent_power_w': 0.01,
-    'nominal_initial_soc': 0.63814,
+    'nominal_initial_soc': 0.638139,
     'surface_heat_capacity_j_k': 2558.63,
     'surface_to_ambient_w_k': 1.22659,
-    'winding_to_surface_w_k': 5.77842,
+    'winding_to_surface_w_k': 5.77844,
     'motor_back_emf_v_s_rad': 1.2,
     'rotational_friction_n_s_m': 108.836,
 }
