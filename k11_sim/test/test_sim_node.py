@@ -25,8 +25,11 @@ def test_streams_sensors_clock_truth_and_mirrors(start_node, probe):
     battery = probe.collect(BatteryState, topics.STD_BATTERY[0], topics.MIRROR_QOS)
     assert probe.spin_until(lambda: len(sensors) >= 40 and battery and truth), sim.output()
     stamps = np.array([time_to_seconds(m.header.stamp) for m in sensors])
-    # 20 Hz in simulated time: consecutive stamps 0.05 s apart.
-    assert np.allclose(np.diff(stamps), 0.05, atol=1e-6)
+    # 20 Hz in simulated time: stamps on the 0.05 s grid, consecutive ones 0.05 s apart
+    # (a loaded test machine may miss a sample: keep-last QoS, so allow rare gaps).
+    steps = np.diff(stamps) / 0.05
+    assert np.allclose(steps, np.round(steps), atol=1e-4) and np.all(steps >= 1 - 1e-6)
+    assert np.median(steps) == pytest.approx(1.0)
     assert clock and time_to_seconds(clock[-1].clock) >= stamps[0]
     first = sensors[-1]
     assert len(first.cell_voltage_v) == 24 and np.all(np.isfinite(first.cell_voltage_v))

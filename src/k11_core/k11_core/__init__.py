@@ -4,4 +4,8 @@ Modules:
     faults         the fault catalogue (stable fault ids, units, ranges)
     types          plain data types mirroring k11_msgs (SensorReading, ...)
     sensor_faults  sensor fault substitution shared by simulator and bridge
+    rover          the rover physics model, simulator, batch simulator, scenarios
+    lc             locomotion control: pose estimator, paper controllers, waypoint following
+    mission        missions (waypoints, rewards), exact shortest tours
+    report         run records, summaries, the mission picture
 """

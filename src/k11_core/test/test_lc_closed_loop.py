@@ -52,7 +52,7 @@ def test_short_mission_on_the_simulator_reaches_every_waypoint_in_order():
     assert final.state == 'finished', (final.state, final.progress)
     assert [i for i, _ in final.progress.reached] == [1, 2, 3, 4]
     assert final.progress.reward_collected == 140.0
-    assert np.all(cmds[-1] == 0.0) or final.state == 'finished'
+    assert np.all(cmds[-1] == 0.0)                       # stopped at the end
     truth = sim.truth()
     assert math.hypot(truth.x_m - 0.0, truth.y_m - 10.0) < lc.params.arrival_radius_m + 2.0
     settled = slice(200, None)           # after 10 s
@@ -128,3 +128,28 @@ def test_gps_dropout_on_the_simulator_dead_reckons_and_recovers():
     # Odometry + gyro + magnetometer dead reckoning over 60 s (30 m, one 90 deg turn).
     assert np.max(pos[gap]) < 3.0, np.max(pos[gap])
     assert np.median(pos[t > 100.0]) < 1.0
+
+
+def test_replanning_mid_leg_on_the_simulator_continues_and_bad_plans_are_ignored():
+    p = RoverParameters.default()
+    sim = Simulator(p, seed=5, initial_soc=0.57, sensor_rate_hz=20.0)
+    lc = LocomotionController.from_rover_parameters(p)
+    lc.set_plan([PlanWaypoint(1, 30.0, 0.0, 0.5, 40.0), PlanWaypoint(2, 30.0, 40.0, 0.5, 50.0),
+                 PlanWaypoint(3, 0.0, 40.0, 0.5, 30.0)])
+    replies = []
+
+    def replan(sim_, lc_):
+        if abs(sim_.t_s - 90.0) < 1e-6:          # after 1, mid-leg towards 2
+            replies.append(lc_.set_plan([PlanWaypoint(5, 30.0, math.nan, 0.5, 1.0)]))
+            replies.append(lc_.set_plan([PlanWaypoint(1, 30.0, 0.0, 0.5, 40.0),
+                                         PlanWaypoint(3, 0.0, 40.0, 0.3, 30.0)]))
+    pos, head, cmds, statuses = run(lc, sim, 600.0, fault_hook=replan)
+    assert not replies[0][0] and 'y_m' in replies[0][1]
+    assert replies[1] == (True, '')
+    final = statuses[-1]
+    assert final.state == 'finished'
+    assert [i for i, _ in final.progress.reached] == [1, 3]   # 2 dropped, 1 not revisited
+    assert final.progress.reached[0][1] < 90.0 < final.progress.reached[1][1]
+    assert final.progress.reward_collected == 70.0
+    truth = sim.truth()
+    assert math.hypot(truth.x_m, truth.y_m - 40.0) < lc.params.arrival_radius_m + 2.0

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from k11_core.faults import FaultInjection
-from k11_core.rover import RoverParameters, Simulator
+from k11_core.rover import Simulator
 
 
 def _check(led, tol=0.01):

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from k11_core.faults import FAULT_MODES, FaultInjection, FaultKind, Progression
-from k11_core.rover import RoverParameters, Simulator, straight_command
+from k11_core.rover import Simulator
 from k11_core.rover import kernels as K
 from k11_core.rover import layout as LY
 

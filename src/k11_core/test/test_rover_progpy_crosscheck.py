@@ -22,7 +22,25 @@ V_TOL = 2e-3        # V, max |dv| over the discharge (both to 3.05 V)
 EOD_TOL = 1e-3      # relative EOD time
 
 
+_CACHE = {}
+
+
 def _progpy_run(current_fn, dt):
+    """progpy reference (cached: each one is computed once per test session)."""
+    key = (current_fn.__name__ if hasattr(current_fn, '__name__') else current_fn, dt)
+    if key not in _CACHE:
+        _CACHE[key] = _progpy_run_uncached(current_fn, dt)
+    return _CACHE[key]
+
+
+def _constant(current):
+    def fn(t):
+        return current
+    fn.__name__ = f'const_{current}'
+    return fn
+
+
+def _progpy_run_uncached(current_fn, dt):
     m = BatteryCircuit()
     res = m.simulate_to_threshold(lambda t, x=None: m.InputContainer({'i': current_fn(t)}),
                                   dt=dt, save_freq=dt, horizon=20000)
@@ -57,7 +75,7 @@ def test_parameters_are_progpy_defaults():
 @pytest.mark.parametrize('current', [1.0, 2.0, 4.0])
 @pytest.mark.parametrize('our_dt', [0.05, 1.0])
 def test_constant_current(current, our_dt):
-    _, tp, vp = _progpy_run(lambda t: current, 0.1)
+    _, tp, vp = _progpy_run(_constant(current), 0.1)
     n = int(round(tp[-1] * 1.1 / our_dt))
     ours = simulate_cell(np.full(n, current), our_dt)
     eod_p = _eod_interp(tp, vp)

@@ -95,8 +95,8 @@ class BatchSimulator:
             raise ValueError(f'command must have shape (4,) or ({self.n}, 4), got {c.shape}')
         if not np.all(np.isfinite(c)):
             raise ValueError('command must be finite')
-        lim = self.PV[:, 0] * 0 + self.params.max_wheel_speed_rad_s
-        return np.ascontiguousarray(np.clip(c, -lim[:, None], lim[:, None]))
+        lim = self.params.max_wheel_speed_rad_s     # same clamp as types.validate_wheel_command
+        return np.ascontiguousarray(np.clip(c, -lim, lim))
 
     def step(self, cmd, dt_s: float) -> None:
         """Advance every rover by dt_s with its command held."""

@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..faults import WHEELS, FaultInjection, FaultKind, Progression
+from ..faults import WHEELS, FaultInjection, FaultKind
 from . import kernels as K
 from . import layout as LY
 from .params import RoverParameters
