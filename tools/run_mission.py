@@ -31,7 +31,7 @@ import rclpy
 from k11_conversions import topics
 from k11_conversions.convert import seconds_to_time, time_to_seconds
 from k11_core.mission import load_mission, shortest_open_tour, REFERENCE_MISSION_PATH
-from k11_core.report import RunRecord, plot_run, samples_row, summary_text
+from k11_core.report import COLUMN, RunRecord, plot_run, samples_row, summary_text
 from k11_core.rover import load_scenario
 from k11_core.rover.scenario import scenario_dir
 from k11_msgs.msg import (Diagnosis, FaultCandidate, GroundTruth, MissionProgress, Waypoint,
@@ -138,7 +138,7 @@ class Recorder:
         self.eol_events = []
         self.faults = {}
         self.progress = None
-        self.estimate = None
+        self.estimates = {}
         self.truth = None
         node.create_subscription(GroundTruth, topics.GROUND_TRUTH, self.on_truth,
                                  topics.STREAM_QOS)
@@ -151,8 +151,18 @@ class Recorder:
 
     def on_state(self, msg):
         q = msg.pose.pose.orientation
-        self.estimate = (msg.pose.pose.position.x, msg.pose.pose.position.y,
-                         2.0 * math.atan2(q.z, q.w))
+        # Keyed by the sensor stamp it answers: the estimate of time t arrives after
+        # the truth of time t, so rows are joined by stamp when the run ends.
+        self.estimates[round(time_to_seconds(msg.header.stamp), 3)] = (
+            msg.pose.pose.position.x, msg.pose.pose.position.y, 2.0 * math.atan2(q.z, q.w))
+
+    def samples(self):
+        """The recorded rows with the controller's estimate of the same instant."""
+        rows = np.array(self.rows)
+        cols = [COLUMN['est_x_m'], COLUMN['est_y_m'], COLUMN['est_theta_rad']]
+        for row in rows:
+            row[cols] = self.estimates.get(round(row[COLUMN['t_s']], 3), (math.nan,) * 3)
+        return rows
 
     def on_progress(self, msg):
         self.progress = msg
@@ -170,13 +180,11 @@ class Recorder:
         if t_s < self.next_row_s - 1e-9:
             return
         self.next_row_s = t_s + RECORD_PERIOD_S
-        est = self.estimate
         half = len(msg.cell_soc) // 2
         values = {
             't_s': t_s, 'x_m': msg.x_m, 'y_m': msg.y_m,
             'theta_rad': msg.theta_rad, 'v_m_s': msg.v_m_s,
-            'est_x_m': est[0] if est else math.nan, 'est_y_m': est[1] if est else math.nan,
-            'est_theta_rad': est[2] if est else math.nan,
+            'est_x_m': math.nan, 'est_y_m': math.nan, 'est_theta_rad': math.nan,  # joined later
             'bus_voltage_v': msg.bus_voltage_v,
             'min_cell_voltage_v': float(np.min(msg.cell_voltage_v)),
             'soc_a': float(np.mean(msg.cell_soc[:half])),
@@ -250,6 +258,7 @@ def main(argv=None):
             'scenario_file': scenario_file, 'time_mode': 'lockstep',
             # The oracle needs truth often enough to honour its delay.
             'truth_rate_hz': 4.0 if oracle is not None else 1.0, 'mirror_rate_hz': 1.0,
+            'clock_rate_hz': 4.0,  # the LC steps on sensor stamps; /clock drives its timers
             'duration_s': args.max_sim_time}, log_dir, env),
     }
     wall_start = time.monotonic()
@@ -295,7 +304,7 @@ def main(argv=None):
         scenario=scenario.name, controller=args.controller,
         waypoints=[(w.id, w.x_m, w.y_m, float(w.reward)) for w in mission.waypoints],
         plan=list(order), cruise_speed_m_s=speed,
-        samples=np.array(recorder.rows),
+        samples=recorder.samples(),
         reached=recorder.reached, eol_events=recorder.eol_events,
         faults=list(recorder.faults.values()), end_reason=end_reason,
         wall_time_s=time.monotonic() - wall_start)

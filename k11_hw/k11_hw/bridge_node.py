@@ -16,13 +16,13 @@ With ``autostart`` (default) main() configures and activates at once (there is
 no ``ros2 lifecycle`` CLI on every machine).
 """
 import dataclasses
-import math
 import sys
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from k11_conversions import topics
 from k11_conversions.convert import seconds_to_time, sensors_to_msg
+from k11_conversions.mirrors import sensor_mirrors
 from k11_conversions.params import Param, ParameterError, declare_parameters
 from k11_core.faults import FaultInjection
 from k11_msgs.msg import Sensors, WheelCommand
@@ -30,7 +30,7 @@ from k11_msgs.srv import ClearFaults, InjectFault
 from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import Node as LifecycleNode
 from rclpy.lifecycle import State, TransitionCallbackReturn
-from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSatFix, NavSatStatus
+from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSatFix
 
 from .bridge import BridgeConfig, BridgeCore, BridgeOpenError, FaultInjectionRefused
 
@@ -82,7 +82,7 @@ PARAMETERS = (
     Param('autostart', True, 'main(): configure and activate at start'),
 )
 _NODE_ONLY = ('diagnostics_rate_hz', 'mirror_rate_hz', 'encoder_counts_per_rev', 'autostart')
-WHEEL_JOINTS = ('wheel_fl_joint', 'wheel_fr_joint', 'wheel_bl_joint', 'wheel_br_joint')
+CELL_CAPACITY_AH = 2.2  # the 18650 cells of paper 3.1
 
 
 class BridgeNode(LifecycleNode):
@@ -202,53 +202,14 @@ class BridgeNode(LifecycleNode):
         """sensor_msgs views of the measured stream for ecosystem tools (as k11_sim does;
         the hardware has no ground truth, so no odometry truth and no battery current)."""
         now = self._now_s()
-        r = self.core.sample(fault_time_s=now)
-        stamp = seconds_to_time(now)
-        per_string = len(r.cell_voltage_v) // 2
-        for k, pub in enumerate(self._mirrors['battery']):
-            cells = slice(k * per_string, (k + 1) * per_string)
-            msg = BatteryState()
-            msg.header.stamp, msg.header.frame_id = stamp, 'base_link'
-            msg.voltage = float(sum(r.cell_voltage_v[cells]))
-            msg.temperature = float(sum(r.cell_temperature_degc[cells]) / per_string)
-            msg.current = msg.charge = msg.capacity = msg.percentage = math.nan
-            msg.design_capacity = 2.2   # Ah, the 18650 cells of paper 3.1
-            msg.power_supply_status = BatteryState.POWER_SUPPLY_STATUS_UNKNOWN
-            msg.power_supply_technology = BatteryState.POWER_SUPPLY_TECHNOLOGY_LION
-            msg.present = True
-            msg.cell_voltage = [float(v) for v in r.cell_voltage_v[cells]]
-            msg.cell_temperature = [float(v) for v in r.cell_temperature_degc[cells]]
-            msg.location = f'string {"AB"[k]}'
+        reading = dataclasses.replace(self.core.sample(fault_time_s=now), stamp_s=now)
+        mirrors = sensor_mirrors(reading, self._counts_per_rev, CELL_CAPACITY_AH)
+        for pub, msg in zip(self._mirrors['battery'], mirrors.batteries):
             pub.publish(msg)
-        imu = Imu()
-        imu.header.stamp, imu.header.frame_id = stamp, 'base_link'
-        imu.orientation_covariance[0] = -1.0   # no orientation estimate
-        imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = (
-            float(v) for v in r.gyro_rad_s)
-        imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z = (
-            float(v) for v in r.accel_m_s2)
-        self._mirrors['imu'].publish(imu)
-        fix = NavSatFix()
-        fix.header.stamp, fix.header.frame_id = stamp, 'base_link'
-        has_fix = math.isfinite(r.gps_latitude_deg) and math.isfinite(r.gps_longitude_deg)
-        fix.status.status = NavSatStatus.STATUS_FIX if has_fix else NavSatStatus.STATUS_NO_FIX
-        fix.status.service = NavSatStatus.SERVICE_GPS
-        fix.latitude, fix.longitude = float(r.gps_latitude_deg), float(r.gps_longitude_deg)
-        fix.altitude = float(r.gps_altitude_m)
-        fix.position_covariance_type = NavSatFix.COVARIANCE_TYPE_UNKNOWN
-        self._mirrors['navsat'].publish(fix)
-        mag = MagneticField()
-        mag.header.stamp, mag.header.frame_id = stamp, 'base_link'
-        mag.magnetic_field.x, mag.magnetic_field.y, mag.magnetic_field.z = (
-            float(v) * 1e-6 for v in r.mag_ut)   # uT -> T
-        self._mirrors['mag'].publish(mag)
-        joints = JointState()
-        joints.header.stamp = stamp
-        joints.name = list(WHEEL_JOINTS)
-        rad_per_count = 2.0 * math.pi / self._counts_per_rev
-        joints.position = [float(c) * rad_per_count for c in r.encoder_counts]
-        joints.velocity = [float(w) for w in r.wheel_speed_rad_s]
-        self._mirrors['joints'].publish(joints)
+        self._mirrors['imu'].publish(mirrors.imu)
+        self._mirrors['navsat'].publish(mirrors.navsat)
+        self._mirrors['mag'].publish(mirrors.magnetic_field)
+        self._mirrors['joints'].publish(mirrors.wheel_joints)
 
     def _tick(self) -> None:
         self.core.tick(fault_time_s=self._now_s())

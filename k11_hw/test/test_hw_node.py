@@ -12,8 +12,7 @@ import can
 import numpy as np
 import pytest
 
-rclpy = pytest.importorskip('rclpy', reason='rclpy not importable: run through ./k11 test')
-pytest.importorskip('k11_msgs.msg', reason='k11_msgs not built: run through ./k11 test')
+import rclpy  # noqa: E402  (needs the built workspace: run through ./k11 test)
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from k11_conversions import topics  # noqa: E402

@@ -10,17 +10,17 @@ diagnosis from /k11/diagnosis. No estimation or control logic here.
 import math
 
 import numpy as np
-import rclpy
 from k11_conversions import topics
 from k11_conversions.convert import msg_to_sensors, seconds_to_time, wheel_command_msg
-from k11_conversions.params import (Param, ParameterError, declare_parameters,
+from k11_conversions.mirrors import odometry_msg
+from k11_conversions.node_main import run_node
+from k11_conversions.params import (Param, declare_parameters,
                                     load_rover_parameters)
 from k11_core.lc import (FollowerParams, LocomotionController, PlanWaypoint,
                          friction_multipliers_from_candidates)
 from k11_msgs.msg import (Diagnosis, MissionProgress, Sensors, VehicleState, WaypointList,
                           WheelCommand)
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 PARAMETERS = (
@@ -148,18 +148,13 @@ class LcNode(Node):
             state.covariance = np.asarray(pose.covariance, dtype=float).reshape(25)
             self._pub_state.publish(state)
         if pose is not None and stamp_s >= self._next_odom_t - 1e-9:
-            self._next_odom_t = stamp_s + self._cfg['odometry_period_s']
-            odom = Odometry()
-            odom.header.stamp = seconds_to_time(stamp_s)
-            odom.header.frame_id = 'map'
-            odom.child_frame_id = 'base_link'
-            odom.pose.pose.position.x = pose.x_m
-            odom.pose.pose.position.y = pose.y_m
-            odom.pose.pose.orientation.z = math.sin(pose.theta_rad / 2.0)
-            odom.pose.pose.orientation.w = math.cos(pose.theta_rad / 2.0)
-            odom.twist.twist.linear.x = pose.v_m_s
-            odom.twist.twist.angular.z = pose.omega_rad_s
-            self._pub_odom.publish(odom)
+            # On the period's grid (t = k * period), so recorders can join it with
+            # ground truth published on the same grid.
+            period = self._cfg['odometry_period_s']
+            self._next_odom_t = ((math.floor(stamp_s / period + 1e-9) + 1) * period
+                                 if period > 0 else -math.inf)
+            self._pub_odom.publish(odometry_msg(stamp_s, pose.x_m, pose.y_m, pose.theta_rad,
+                                                pose.v_m_s, pose.omega_rad_s))
         changed = (self._last_status is None or status.events
                    or status.state != self._last_status.state)
         if changed or stamp_s - self._last_progress_t >= self._cfg['progress_period_s']:
@@ -190,20 +185,7 @@ class LcNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = LcNode()
-        rclpy.spin(node)
-    except ParameterError as exc:
-        rclpy.logging.get_logger('k11_lc').fatal(f'cannot start: {exc}')
-        raise SystemExit(2)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(LcNode, 'k11_lc', args)
 
 
 if __name__ == '__main__':

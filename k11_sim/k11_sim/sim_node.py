@@ -17,10 +17,11 @@ import math
 import time
 
 import numpy as np
-import rclpy
 from k11_conversions import topics
 from k11_conversions.convert import (seconds_to_time, sensors_to_msg, time_to_seconds,
                                      truth_to_msg)
+from k11_conversions.mirrors import odometry_msg, sensor_mirrors
+from k11_conversions.node_main import run_node
 from k11_conversions.params import (Param, ParameterError, declare_parameters,
                                     load_rover_parameters)
 from k11_core.faults import FaultInjection, Progression
@@ -30,10 +31,9 @@ from k11_msgs.msg import Sensors, WheelCommand, GroundTruth
 from k11_msgs.srv import ClearFaults, InjectFault
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSatFix, NavSatStatus
+from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSatFix
 
 
 PARAMETERS = (
@@ -55,14 +55,14 @@ PARAMETERS = (
     Param('duration_s', 0.0, 'Stop stepping at this simulated time, s; 0 = the scenario '
           'duration, or never', (0.0, 1.0e7)),
     Param('publish_clock', True, 'Publish /clock (the rest of the graph runs on use_sim_time)'),
+    Param('clock_rate_hz', 20.0, 'Rate of /clock in simulated time, Hz; capped at the sensor '
+          'rate (every step). Lower it to spare subscribers a callback per step',
+          (0.1, 1000.0)),
     Param('truth_rate_hz', 20.0, 'Rate of /k11/ground_truth in simulated time, Hz',
           (0.1, 1000.0)),
     Param('mirror_rate_hz', 5.0, 'Rate of the sensor_msgs/nav_msgs mirrors in simulated time, '
           'Hz; 0 = off', (0.0, 1000.0)),
 )
-
-WHEEL_JOINTS = ('wheel_fl_joint', 'wheel_fr_joint', 'wheel_bl_joint', 'wheel_br_joint')
-
 
 class SimNode(Node):
 
@@ -98,6 +98,7 @@ class SimNode(Node):
         self._eol_reported = 0
         self._finished = False
         self._next_truth_s = 0.0
+        self._next_clock_s = 0.0
         self._next_mirror_s = 0.0
 
         self._pub_sensors = self.create_publisher(Sensors, topics.SENSORS, topics.STREAM_QOS)
@@ -194,7 +195,8 @@ class SimNode(Node):
 
     def _publish_outputs(self):
         t_s = self.sim.t_s
-        if self._pub_clock is not None:
+        if self._pub_clock is not None and t_s >= self._next_clock_s - 1e-9:
+            self._next_clock_s = t_s + 1.0 / self._cfg['clock_rate_hz']
             self._pub_clock.publish(ClockMsg(clock=seconds_to_time(t_s)))
         reading = self.sim.sensors()
         self._pub_sensors.publish(sensors_to_msg(reading))
@@ -214,93 +216,24 @@ class SimNode(Node):
         self._last_publish_wall = time.monotonic()
 
     def _publish_mirrors(self, reading, truth):
-        stamp = seconds_to_time(reading.stamp_s)
-        per_string = len(reading.cell_voltage_v) // 2
-        for k, pub in enumerate(self._pub_battery):
-            cells = slice(k * per_string, (k + 1) * per_string)
-            msg = BatteryState()
-            msg.header.stamp = stamp
-            msg.header.frame_id = 'base_link'
-            msg.voltage = float(np.sum(reading.cell_voltage_v[cells]))
-            msg.temperature = float(np.mean(reading.cell_temperature_degc[cells]))
-            msg.current = -float(truth.string_current_a[k])  # ROS: negative = discharging
-            msg.charge = math.nan
-            msg.capacity = math.nan
-            msg.design_capacity = float(self._rover.cell_cmax_c) / 3600.0  # C -> Ah
-            msg.percentage = float(np.mean(truth.cell_soc[cells]))
-            msg.power_supply_status = BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
-            msg.power_supply_health = BatteryState.POWER_SUPPLY_HEALTH_UNKNOWN
-            msg.power_supply_technology = BatteryState.POWER_SUPPLY_TECHNOLOGY_LION
-            msg.present = True
-            msg.cell_voltage = [float(v) for v in reading.cell_voltage_v[cells]]
-            msg.cell_temperature = [float(v) for v in reading.cell_temperature_degc[cells]]
-            msg.location = f'string {"AB"[k]}'
+        per_string = len(truth.cell_soc) // 2
+        mirrors = sensor_mirrors(
+            reading, self._rover.encoder_counts_per_rev, self._rover.cell_cmax_c / 3600.0,
+            string_current_a=truth.string_current_a,
+            string_soc=[float(np.mean(truth.cell_soc[k * per_string:(k + 1) * per_string]))
+                        for k in range(2)])
+        for pub, msg in zip(self._pub_battery, mirrors.batteries):
             pub.publish(msg)
-
-        imu = Imu()
-        imu.header.stamp = stamp
-        imu.header.frame_id = 'base_link'
-        imu.orientation_covariance[0] = -1.0  # no orientation estimate
-        imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = (
-            float(v) for v in reading.gyro_rad_s)
-        imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z = (
-            float(v) for v in reading.accel_m_s2)
-        self._pub_imu.publish(imu)
-
-        fix = NavSatFix()
-        fix.header.stamp = stamp
-        fix.header.frame_id = 'base_link'
-        fix.status.status = NavSatStatus.STATUS_FIX
-        fix.status.service = NavSatStatus.SERVICE_GPS
-        fix.latitude = float(reading.gps_latitude_deg)
-        fix.longitude = float(reading.gps_longitude_deg)
-        fix.altitude = float(reading.gps_altitude_m)
-        fix.position_covariance_type = NavSatFix.COVARIANCE_TYPE_UNKNOWN
-        self._pub_navsat.publish(fix)
-
-        mag = MagneticField()
-        mag.header.stamp = stamp
-        mag.header.frame_id = 'base_link'
-        mag.magnetic_field.x, mag.magnetic_field.y, mag.magnetic_field.z = (
-            float(v) * 1e-6 for v in reading.mag_ut)  # uT -> T
-        self._pub_mag.publish(mag)
-
-        joints = JointState()
-        joints.header.stamp = stamp
-        joints.name = list(WHEEL_JOINTS)
-        rad_per_count = 2.0 * math.pi / self._rover.encoder_counts_per_rev
-        joints.position = [float(c) * rad_per_count for c in reading.encoder_counts]
-        joints.velocity = [float(w) for w in reading.wheel_speed_rad_s]
-        self._pub_joints.publish(joints)
-
-        odom = Odometry()
-        odom.header.stamp = stamp
-        odom.header.frame_id = 'map'
-        odom.child_frame_id = 'base_link'
-        odom.pose.pose.position.x = float(truth.x_m)
-        odom.pose.pose.position.y = float(truth.y_m)
-        odom.pose.pose.orientation.z = math.sin(truth.theta_rad / 2.0)
-        odom.pose.pose.orientation.w = math.cos(truth.theta_rad / 2.0)
-        odom.twist.twist.linear.x = float(truth.v_m_s)
-        odom.twist.twist.angular.z = float(truth.omega_rad_s)
-        self._pub_odom.publish(odom)
+        self._pub_imu.publish(mirrors.imu)
+        self._pub_navsat.publish(mirrors.navsat)
+        self._pub_mag.publish(mirrors.magnetic_field)
+        self._pub_joints.publish(mirrors.wheel_joints)
+        self._pub_odom.publish(odometry_msg(truth.t_s, truth.x_m, truth.y_m, truth.theta_rad,
+                                            truth.v_m_s, truth.omega_rad_s))
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimNode()
-        rclpy.spin(node)
-    except ParameterError as exc:
-        rclpy.logging.get_logger('k11_sim').fatal(f'cannot start: {exc}')
-        raise SystemExit(2)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(SimNode, 'k11_sim', args)
 
 
 if __name__ == '__main__':

@@ -250,13 +250,21 @@ def _replace_block(src: str, tag: str, text: str) -> str:
     return a + start + '\n' + text + '\n' + end + b
 
 
+# The node READMEs carry the same table (the issues ask for it there).
+NODE_READMES = [os.path.join(os.path.dirname(os.path.dirname(PKG_ROOT)), pkg, 'README.md')
+                for pkg in ('k11_sim', 'k11_lc')]
+
+
 def write_readme(text: str) -> None:
-    if not os.path.exists(README):
-        return
-    src = open(README, encoding='utf-8').read()
-    src = _replace_block(src, 'CALIBRATION-TABLE', text)
-    src = _replace_block(src, 'PARAM-TABLE', param_table())
-    open(README, 'w', encoding='utf-8').write(src)
+    if os.path.exists(README):
+        src = open(README, encoding='utf-8').read()
+        src = _replace_block(src, 'CALIBRATION-TABLE', text)
+        src = _replace_block(src, 'PARAM-TABLE', param_table())
+        open(README, 'w', encoding='utf-8').write(src)
+    for path in NODE_READMES:
+        if os.path.exists(path):
+            src = open(path, encoding='utf-8').read()
+            open(path, 'w', encoding='utf-8').write(_replace_block(src, 'CALIBRATION-TABLE', text))
 
 
 def main() -> int:
