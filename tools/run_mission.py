@@ -58,7 +58,10 @@ def parse_args(argv):
     p.add_argument('--max-sim-time', type=float, default=30000.0,
                    help='stop after this much simulated time, s')
     p.add_argument('--out', default=None, help='run folder (default runs/<time>_<scenario>)')
-    p.add_argument('--domain-id', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', 42)))
+    p.add_argument('--domain-id', type=int,
+                   default=int(os.environ.get('ROS_DOMAIN_ID', 1 + os.getpid() % 100)),
+                   help='ROS_DOMAIN_ID of the run (default: $ROS_DOMAIN_ID, else one derived '
+                        'from the process id, so concurrent runs do not meet)')
     p.add_argument('--wall-timeout', type=float, default=3600.0,
                    help='give up after this much wall time, s')
     p.add_argument('--oracle-diagnosis', type=float, default=None, metavar='DELAY_S',
@@ -238,7 +241,7 @@ def main(argv=None):
     os.environ.update(env)
     print(f"K11 mission '{mission.name}' ({len(mission.waypoints)} goals, tour {tour_m:.0f} m), "
           f"scenario '{scenario.name}', {speed:g} m/s, controller {args.controller}; "
-          f'run folder {out}', flush=True)
+          f'ROS domain {args.domain_id}; run folder {out}', flush=True)
 
     rclpy.init(domain_id=args.domain_id)
     node = rclpy.create_node('k11_mission_runner')
