@@ -40,3 +40,27 @@ def test_unknown_scenario_is_refused_with_the_known_ones(ros_domain_id):
                             capture_output=True, text=True, timeout=60)
     assert result.returncode != 0
     assert "unknown scenario 'no_such_scenario'" in result.stderr and 'nominal' in result.stderr
+
+
+def test_oracle_diagnosis_switches_the_lc_to_the_friction_robust_law(tmp_path, ros_domain_id):
+    scenario = tmp_path / 'friction.yaml'
+    scenario.write_text('name: friction_early\nseed: 2\nduration_s: 600\nfaults:\n'
+                        '  - {fault_id: "motor_friction:BL", magnitude: 10.0, onset_time_s: 5.0}\n')
+    mission = tmp_path / 'straight.yaml'
+    mission.write_text('name: straight\ncruise_speed_m_s: 0.5\nstart: {id: 0, x_m: 0.0, y_m: 0.0}\n'
+                       'waypoints:\n  - {id: 1, x_m: 40.0, y_m: 0.0, reward: 10}\n')
+    out = tmp_path / 'run'
+    result = subprocess.run(
+        [sys.executable, RUNNER, '--scenario', str(scenario), '--mission', str(mission),
+         '--out', str(out), '--domain-id', str(ros_domain_id), '--oracle-diagnosis', '0.25',
+         '--max-sim-time', '600', '--wall-timeout', '240'],
+        capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    lc_log = (out / 'logs' / 'k11_lc.log').read_text()
+    assert "friction diagnosis {'BL': 10.0}: controller differential" in lc_log, lc_log
+    assert 'mission complete' in result.stdout, result.stdout
+    record = RunRecord.load(str(out / 'run.npz'))
+    late = record.column('t_s') > 20.0
+    # Eqs. 52-55 shift the load from the braked back-left wheel to the front-left one.
+    assert (record.column('motor_current_FL_a')[late].mean()
+            > record.column('motor_current_BL_a')[late].mean())
