@@ -34,6 +34,7 @@ from k11_core.mission import load_mission, shortest_open_tour, REFERENCE_MISSION
 from k11_core.report import COLUMN, RunRecord, plot_run, samples_row, summary_text
 from k11_core.rover import load_scenario
 from k11_core.rover.scenario import scenario_dir
+from k11_core.timing import PeriodicGate
 from k11_msgs.msg import (Diagnosis, FaultCandidate, GroundTruth, MissionProgress, Waypoint,
                           WaypointList)
 from nav_msgs.msg import Odometry
@@ -136,7 +137,7 @@ class Recorder:
     def __init__(self, node, oracle=None):
         self.oracle = oracle
         self.rows = []
-        self.next_row_s = 0.0
+        self.row_gate = PeriodicGate(RECORD_PERIOD_S)
         self.reached = []
         self.eol_events = []
         self.faults = {}
@@ -180,9 +181,8 @@ class Recorder:
         for f in msg.active_faults:
             self.faults[f.fault_id] = (f.fault_id, f.final_magnitude, f.onset_time_s)
         t_s = time_to_seconds(msg.header.stamp)
-        if t_s < self.next_row_s - 1e-9:
+        if not self.row_gate.due(t_s):
             return
-        self.next_row_s = t_s + RECORD_PERIOD_S
         half = len(msg.cell_soc) // 2
         values = {
             't_s': t_s, 'x_m': msg.x_m, 'y_m': msg.y_m,

@@ -18,6 +18,7 @@ from k11_conversions.params import (Param, declare_parameters,
                                     load_rover_parameters)
 from k11_core.lc import (FollowerParams, LocomotionController, PlanWaypoint,
                          friction_multipliers_from_candidates)
+from k11_core.timing import PeriodicGate
 from k11_msgs.msg import (Diagnosis, MissionProgress, Sensors, VehicleState, WaypointList,
                           WheelCommand)
 from nav_msgs.msg import Odometry
@@ -61,7 +62,7 @@ class LcNode(Node):
         self._plan_id = 0
         self._last_status = None
         self._last_progress_t = -math.inf
-        self._next_odom_t = -math.inf
+        self._odom_gate = PeriodicGate(cfg['odometry_period_s'])
 
         self._pub_cmd = self.create_publisher(WheelCommand, topics.WHEEL_CMD,
                                               topics.COMMAND_QOS)
@@ -147,12 +148,9 @@ class LcNode(Node):
             state.header.frame_id = 'map'
             state.covariance = np.asarray(pose.covariance, dtype=float).reshape(25)
             self._pub_state.publish(state)
-        if pose is not None and stamp_s >= self._next_odom_t - 1e-9:
-            # On the period's grid (t = k * period), so recorders can join it with
-            # ground truth published on the same grid.
-            period = self._cfg['odometry_period_s']
-            self._next_odom_t = ((math.floor(stamp_s / period + 1e-9) + 1) * period
-                                 if period > 0 else -math.inf)
+        # On the period's grid (t = k * period), so recorders can join it with
+        # ground truth published on the same grid.
+        if pose is not None and self._odom_gate.due(stamp_s):
             self._pub_odom.publish(odometry_msg(stamp_s, pose.x_m, pose.y_m, pose.theta_rad,
                                                 pose.v_m_s, pose.omega_rad_s))
         changed = (self._last_status is None or status.events

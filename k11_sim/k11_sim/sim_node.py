@@ -26,6 +26,7 @@ from k11_conversions.params import (Param, ParameterError, declare_parameters,
                                     load_rover_parameters)
 from k11_core.faults import FaultInjection, Progression
 from k11_core.rover import Simulator, load_scenario
+from k11_core.timing import PeriodicGate
 from k11_core.types import validate_wheel_command
 from k11_msgs.msg import Sensors, WheelCommand, GroundTruth
 from k11_msgs.srv import ClearFaults, InjectFault
@@ -97,9 +98,11 @@ class SimNode(Node):
         self._command_stamp_s = -math.inf
         self._eol_reported = 0
         self._finished = False
-        self._next_truth_s = 0.0
-        self._next_clock_s = 0.0
-        self._next_mirror_s = 0.0
+        # Decimated streams on the grid t = k / rate, so recorders can join them.
+        self._truth_gate = PeriodicGate(1.0 / cfg['truth_rate_hz'])
+        self._clock_gate = PeriodicGate(1.0 / cfg['clock_rate_hz'])
+        self._mirror_gate = (PeriodicGate(1.0 / cfg['mirror_rate_hz'])
+                             if cfg['mirror_rate_hz'] > 0 else None)
 
         self._pub_sensors = self.create_publisher(Sensors, topics.SENSORS, topics.STREAM_QOS)
         self._pub_truth = self.create_publisher(GroundTruth, topics.GROUND_TRUTH,
@@ -195,18 +198,15 @@ class SimNode(Node):
 
     def _publish_outputs(self):
         t_s = self.sim.t_s
-        if self._pub_clock is not None and t_s >= self._next_clock_s - 1e-9:
-            self._next_clock_s = t_s + 1.0 / self._cfg['clock_rate_hz']
+        if self._pub_clock is not None and self._clock_gate.due(t_s):
             self._pub_clock.publish(ClockMsg(clock=seconds_to_time(t_s)))
         reading = self.sim.sensors()
         self._pub_sensors.publish(sensors_to_msg(reading))
         truth = None
-        if t_s >= self._next_truth_s - 1e-9:
-            self._next_truth_s = t_s + 1.0 / self._cfg['truth_rate_hz']
+        if self._truth_gate.due(t_s):
             truth = self.sim.truth()
             self._pub_truth.publish(truth_to_msg(truth, self.sim.faults))
-        if self._cfg['mirror_rate_hz'] > 0 and t_s >= self._next_mirror_s - 1e-9:
-            self._next_mirror_s = t_s + 1.0 / self._cfg['mirror_rate_hz']
+        if self._mirror_gate is not None and self._mirror_gate.due(t_s):
             self._publish_mirrors(reading, truth if truth is not None else self.sim.truth())
         events = self.sim.eol_events
         for event in events[self._eol_reported:]:

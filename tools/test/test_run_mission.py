@@ -3,6 +3,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from k11_core.report import RunRecord
@@ -32,6 +33,9 @@ def test_short_mission_leaves_a_complete_run_folder(tmp_path, ros_domain_id):
     record = RunRecord.load(str(out / 'run.npz'))
     assert [wid for wid, _ in record.reached] == [1, 2]
     assert record.samples.shape[0] > 20
+    # The controller's estimate is joined to every truth row by stamp (after start-up).
+    joined = np.isfinite(record.column('est_x_m'))[10:]
+    assert joined.all(), f'{(~joined).sum()} rows without an estimate'
     assert (out / 'logs' / 'k11_sim.log').exists() and (out / 'logs' / 'k11_lc.log').exists()
 
 
