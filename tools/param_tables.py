@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Rewrite the parameter tables of the node READMEs from the nodes' own tables.
 
-    ./k11 shell -c 'python tools/param_tables.py'   (or inside ./k11 shell)
+    ./k11 exec python tools/param_tables.py
 
 Each README holds the table between its '## Parameters' heading and the next
 blank-line-separated paragraph; the node tests check the tables are current.

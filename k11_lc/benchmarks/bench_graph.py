@@ -12,7 +12,7 @@ scenario) twice:
 and prints both real-time factors and their ratio. Use --sim-time 0 for the
 whole mission (about 4.3 h simulated).
 
-    ./k11 shell -c 'python k11_lc/benchmarks/bench_graph.py --sim-time 1200'
+    ./k11 exec python k11_lc/benchmarks/bench_graph.py --sim-time 1200
 """
 import argparse
 import os

@@ -9,7 +9,7 @@
 3. per-call cost of sim.step(dt=0.05) + sim.sensors() from Python;
 4. BatchSimulator: 256 rovers x 1 h simulated;
 5. one cell under 2 A to EOD: ours vs progpy BatteryCircuit.simulate_to_threshold at the
-   same dt (progpy from the environment, e.g. PYTHONPATH=/tmp/probe).
+   same dt (progpy, a test-only requirement installed by the setup).
 All on one core (numba runs single-threaded here).
 """
 from __future__ import annotations
