@@ -28,6 +28,9 @@ SAMPLE_COLUMNS: Tuple[str, ...] = (
 )
 COLUMN = {name: k for k, name in enumerate(SAMPLE_COLUMNS)}
 
+POSE_ERROR_SETTLE_S = 10.0
+"""Pose errors in summaries leave out the first 10 s (filter convergence)."""
+
 
 @dataclass
 class RunRecord:
@@ -111,7 +114,8 @@ def summarize(record: RunRecord) -> RunSummary:
                        record.column('y_m') - record.column('est_y_m'))
     head_err = np.degrees(np.abs(_wrap(record.column('theta_rad')
                                        - record.column('est_theta_rad'))))
-    ok = np.isfinite(pos_err)
+    # Pose errors after the estimator's convergence from its first GPS fix.
+    ok = np.isfinite(pos_err) & (t >= t[0] + POSE_ERROR_SETTLE_S)
     rewards = {w[0]: w[3] for w in record.waypoints}
     winding = s[:, [COLUMN[f'winding_temp_{w}_degc'] for w in WHEELS]]
     final_soc = float(0.5 * (record.column('soc_a')[-1] + record.column('soc_b')[-1]))
@@ -153,7 +157,7 @@ def summary_text(record: RunRecord, summary: Optional[RunSummary] = None) -> str
         f'reward {m.reward_collected:g} of {m.reward_available:g}',
         f'  plan:         {list(m.planned)}',
         f'  reached:      {list(m.reached)}',
-        f'  pose error:   position median {m.position_error_median_m:.2f} m, max '
+        f'  pose error:   (after {POSE_ERROR_SETTLE_S:g} s) position median {m.position_error_median_m:.2f} m, max '
         f'{m.position_error_max_m:.2f} m; heading median {m.heading_error_median_deg:.2f} deg, '
         f'max {m.heading_error_max_deg:.2f} deg',
     ]
