@@ -21,6 +21,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/EolEvent.msg"
   "msg/GroundTruth.msg"
   "msg/MissionProgress.msg"
+  "msg/SensorsBatch.msg"
+  "msg/SyncBlock.msg"
+  "msg/SyncAck.msg"
   "srv/InjectFault.srv"
   "srv/ClearFaults.srv"
   DEPENDENCIES builtin_interfaces std_msgs

@@ -22,6 +22,7 @@ setup(
     entry_points={
         'console_scripts': [
             'sim_node = k11_sim.sim_node:main',
+            'sim_lc = k11_sim.sim_lc:main',
         ],
     },
 )

@@ -1,56 +1,79 @@
 #!/usr/bin/env python3
 """Run a K11 mission through the node graph and leave a run folder behind.
 
-Starts the simulator (k11_sim, lockstep: as fast as the controller allows, on
-/clock) and the locomotion controller (k11_lc, use_sim_time) as real
-processes, publishes the mission goals and the plan, records ground truth and
-the controller's estimate, shows progress, and stops at mission end, at the
-first end-of-life event (eqs. 41-45: the rover cannot be operated past it), or
-at --max-sim-time. The run folder gets:
+Starts the processes of a graph file (default tools/graphs/reference.launch.yaml:
+the simulator and the locomotion controller in one process, sync blocks of 1 s
+of simulated time), joins the graph itself as the sync participant
+'k11_recorder' (mission goals, the plan, the record, the optional oracle
+diagnosis), shows progress, and stops at mission end, at the first end-of-life
+event (eqs. 41-45: the rover cannot be operated past it), or at --max-sim-time.
+Same seed and scenario, same record: run.npz is identical byte for byte.
 
-    mission.png   traverse (truth vs estimate, waypoints, reward) and battery
-                  voltage, SOC, currents, winding temperatures over time
-    summary.txt   the one-screen summary (also printed)
-    run.npz       the record (k11_core.report.RunRecord.load)
-    logs/         each node's log
+The run folder gets:
+
+    mission.png        traverse (truth vs estimate, waypoints, reward) and battery
+                       voltage, SOC, currents, winding temperatures over time
+    summary.txt        the one-screen summary (also printed)
+    run.npz            the record (k11_core.report.RunRecord.load)
+    run_info.json      how it ran: command, wall time, exit code, graph, ROS domain
+    graph.launch.yaml  the exact graph of the run (substituted), to start it again
+    logs/              each process's log
+
+Exit codes: 0 the run ended as a mission does (complete, EOL event, max sim
+time); 2 bad options or files, or a refused ROS domain (nothing started);
+3 a node process died; 4 a node hung (no simulated-time progress for
+--hang-timeout s of wall time); 5 --wall-timeout reached; 6 the results could
+not be saved (the summary is still printed); 130 SIGINT or SIGHUP; 143 SIGTERM.
+Results are saved in every case that started the graph.
 
 Until the decision maker exists, the plan is the exact shortest open tour
 through every goal at the cruise speed.
 """
 import argparse
 import datetime
+import json
 import math
 import os
+import shutil
 import signal
-import subprocess
 import sys
+import tempfile
 import time
 
-import numpy as np
-import rclpy
-from k11_conversions import topics
-from k11_conversions.convert import seconds_to_time, time_to_seconds
-from k11_core.mission import load_mission, shortest_open_tour, REFERENCE_MISSION_PATH
-from k11_core.report import COLUMN, RunRecord, plot_run, samples_row, summary_text
-from k11_core.rover import load_scenario
-from k11_core.rover.scenario import scenario_dir
-from k11_core.timing import PeriodicGate
-from k11_msgs.msg import (Diagnosis, FaultCandidate, GroundTruth, MissionProgress, Waypoint,
-                          WaypointList)
-from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
+TOOLS = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(TOOLS)
+sys.path.insert(0, TOOLS)
 
+import numpy as np  # noqa: E402
+
+from k11_graph import (GraphError, check_executables, command_line, load_graph,  # noqa: E402
+                       process_env, replace_role, to_yaml)
+from k11_supervise import ProcessSupervisor, ProgressWatch  # noqa: E402
+
+DEFAULT_GRAPH = os.path.join(TOOLS, 'graphs', 'reference.launch.yaml')
 RECORD_PERIOD_S = 1.0  # simulated s between recorded samples (plots, summary)
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RECORDER = 'k11_recorder'
+ROLES = ('dx', 'px', 'dm')
+MAX_SPEED_M_S = 1.6  # the rover's wheel speed limit (8 rad/s) times the wheel radius (0.2 m)
+EXIT_OK, EXIT_USAGE, EXIT_NODE_DIED, EXIT_HUNG, EXIT_WALL_TIMEOUT, EXIT_SAVE_FAILED = \
+    0, 2, 3, 4, 5, 6
+EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGHUP: 130, signal.SIGTERM: 143}
+DISCOVERY_WAIT_S = 1.5  # wall time to see an existing rover on the domain
+
+
+class UsageError(Exception):
+    """A bad option or file: one line, exit code 2, nothing started."""
 
 
 def parse_args(argv):
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog='Exit codes: ' + __doc__.split('Exit codes: ')[1]
+                                .split('\n\n')[0])
     p.add_argument('--scenario', default='nominal',
                    help='scenario YAML file, or the name of one in '
                         'src/k11_core/k11_core/data/scenarios (default: nominal)')
-    p.add_argument('--mission', default=REFERENCE_MISSION_PATH, help='mission YAML file')
+    p.add_argument('--mission', default=None, help='mission YAML file (default: the reference)')
     p.add_argument('--speed', type=float, default=None,
                    help='cruise speed, m/s (default: the mission file\'s)')
     p.add_argument('--controller', choices=('auto', 'proportional'), default='auto',
@@ -58,131 +81,335 @@ def parse_args(argv):
                         'fault is identified)')
     p.add_argument('--max-sim-time', type=float, default=30000.0,
                    help='stop after this much simulated time, s')
-    p.add_argument('--out', default=None, help='run folder (default runs/<time>_<scenario>)')
+    p.add_argument('--out', default=None,
+                   help='run folder (default runs/<time>_<scenario>, made unique); an '
+                        'existing folder is refused unless --force')
+    p.add_argument('--force', action='store_true',
+                   help='replace an existing --out folder')
     p.add_argument('--domain-id', type=int,
                    default=int(os.environ.get('ROS_DOMAIN_ID', 1 + os.getpid() % 100)),
                    help='ROS_DOMAIN_ID of the run (default: $ROS_DOMAIN_ID, else one derived '
                         'from the process id, so concurrent runs do not meet)')
     p.add_argument('--wall-timeout', type=float, default=3600.0,
-                   help='give up after this much wall time, s')
+                   help='give up after this much wall time, s (exit 5)')
+    p.add_argument('--hang-timeout', type=float, default=60.0,
+                   help='a run whose simulated time does not advance for this much wall '
+                        'time is stopped, naming the node it waits for, s (exit 4)')
     p.add_argument('--oracle-diagnosis', type=float, default=None, metavar='DELAY_S',
                    help='publish a perfect diagnosis (the simulator\'s true faults, status '
-                        'IDENTIFIED, diagnoser "oracle") DELAY_S after each onset; isolates '
-                        'LC/PX/DM evaluation from diagnosis errors (default: off)')
+                        'IDENTIFIED, diagnoser "oracle") DELAY_S after each onset; it takes '
+                        'effect at the next sync block; isolates LC/PX/DM evaluation from '
+                        'diagnosis errors (default: off)')
+    p.add_argument('--graph', default=DEFAULT_GRAPH,
+                   help='graph file (ROS 2 YAML launch format; default '
+                        'tools/graphs/reference.launch.yaml)')
+    for role in ROLES:
+        p.add_argument(f'--{role}', nargs='+', metavar='PKG EXE | CMD', default=None,
+                       help=f'run this {role.upper()} node as process k11_{role} (added, or in '
+                            f'place of the graph\'s): a package and executable, or one quoted '
+                            f'command line; it joins the sync point as k11_{role} unless '
+                            f'--no-sync {role}')
+    p.add_argument('--no-sync', action='append', default=[], choices=ROLES, metavar='ROLE',
+                   help='do not wait for this role at the sync point (a node that does not '
+                        'speak SyncAck; the run is then not reproducible)')
     p.add_argument('--quiet', action='store_true', help='no progress lines')
     return p.parse_args(argv)
 
 
 def scenario_path(name_or_path):
+    from k11_core.rover.scenario import scenario_dir
     if os.path.isfile(name_or_path):
         return os.path.abspath(name_or_path)
     candidate = os.path.join(scenario_dir(), f'{name_or_path}.yaml')
     if os.path.isfile(candidate):
         return candidate
     known = sorted(f[:-5] for f in os.listdir(scenario_dir()) if f.endswith('.yaml'))
-    raise SystemExit(f"unknown scenario '{name_or_path}': not a file, and not one of {known}")
+    raise UsageError(f"unknown scenario '{name_or_path}': not a file, and not one of {known}")
 
 
-def start_process(package, executable, parameters, log_dir, env):
-    cmd = [os.path.join(ROOT, 'install', package, 'lib', package, executable), '--ros-args']
-    for name, value in parameters.items():
-        value = ('true' if value else 'false') if isinstance(value, bool) else value
-        cmd += ['-p', f'{name}:={value}']
-    log = open(os.path.join(log_dir, f'{package}.log'), 'w', encoding='utf-8')
-    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env)
+def _positive(name, value):
+    if not (math.isfinite(value) and value > 0.0):
+        raise UsageError(f'{name} must be a positive number of seconds, got {value:g}')
 
 
-def stop_process(proc):
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
+def validate(args):
+    """Check every option and file before anything starts; returns the loaded inputs."""
+    from k11_core.mission import REFERENCE_MISSION_PATH, load_mission
+    from k11_core.rover import load_scenario
+    _positive('--max-sim-time', args.max_sim_time)
+    _positive('--wall-timeout', args.wall_timeout)
+    _positive('--hang-timeout', args.hang_timeout)
+    if args.speed is not None and not (math.isfinite(args.speed)
+                                       and 0.0 < args.speed <= MAX_SPEED_M_S):
+        raise UsageError(f'--speed must be in (0, {MAX_SPEED_M_S}] m/s, got {args.speed:g}')
+    if args.oracle_diagnosis is not None and not (math.isfinite(args.oracle_diagnosis)
+                                                  and args.oracle_diagnosis >= 0.0):
+        raise UsageError(f'--oracle-diagnosis must be >= 0 s, got {args.oracle_diagnosis:g}')
+    if not (0 <= args.domain_id <= 101 or 215 <= args.domain_id <= 232):
+        raise UsageError(f'--domain-id must be in 0-101 or 215-232 (ROS 2 on Linux), got '
+                         f'{args.domain_id}')
+    scenario_file = scenario_path(args.scenario)
+    try:
+        scenario = load_scenario(scenario_file)
+    except (OSError, ValueError) as exc:
+        raise UsageError(f'scenario {scenario_file}: {exc}') from None
+    mission_file = os.path.abspath(args.mission or REFERENCE_MISSION_PATH)
+    try:
+        mission = load_mission(mission_file)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise UsageError(f'mission {mission_file}: {exc}') from None
+    speed = args.speed if args.speed is not None else mission.cruise_speed_m_s
+    if args.out and os.path.exists(args.out) and not args.force:
+        raise UsageError(f'run folder {args.out} exists: choose another --out, or --force to '
+                         'replace it')
+    for role in args.no_sync:
+        if getattr(args, role) is None:
+            raise UsageError(f'--no-sync {role} without --{role}')
+    return scenario_file, scenario, mission_file, mission, speed
+
+
+def build_graph(args, scenario_file):
+    """The run's graph: the file, the role replacements, the sync participants."""
+    arg_values = {'scenario_file': scenario_file, 'max_sim_time': repr(float(args.max_sim_time)),
+                  'controller': args.controller,
+                  # The oracle needs truth often enough to honour its delay.
+                  'truth_rate_hz': '4.0' if args.oracle_diagnosis is not None else '1.0',
+                  'workspace': ROOT}
+    try:
+        graph = load_graph(args.graph, arg_values=arg_values)
+    except (GraphError, OSError) as exc:
+        raise UsageError(f'graph {args.graph}: {exc}') from None
+    declared = graph.args.get('sync_participants', RECORDER)
+    participants = [p.strip() for p in str(declared).split(',') if p.strip()]
+    if RECORDER not in participants:
+        participants.insert(0, RECORDER)
+    replacements = {}
+    for role in ROLES:
+        label = f'k11_{role}'
+        replacement = getattr(args, role)
+        if replacement is None:
+            continue
+        replacements[label] = (tuple(replacement) if len(replacement) == 2
+                               and not any(' ' in r for r in replacement)
+                               else ' '.join(replacement))
+        if role in args.no_sync:
+            participants = [p for p in participants if p != label]
+        elif label not in participants:
+            participants.append(label)
+    # Read again with the final participant list, so the simulator's parameter carries it.
+    try:
+        graph = load_graph(args.graph, arg_values={'sync_participants': ','.join(participants),
+                                                   **arg_values})
+        for label, replacement in replacements.items():
+            graph = replace_role(graph, label, replacement)
+    except (GraphError, OSError) as exc:
+        raise UsageError(f'graph {args.graph}: {exc}') from None
+    problems = check_executables(graph)
+    if problems:
+        raise UsageError(f'graph {args.graph}: ' + '; '.join(problems))
+    return graph, participants
+
+
+def make_run_folder(args, scenario_name):
+    """A folder of this run's own: never an existing one (unless --force)."""
+    if args.out:
+        out = os.path.abspath(args.out)
+        if os.path.exists(out):
+            shutil.rmtree(out)  # validate() refused it without --force
+        os.makedirs(out)
+        return out
+    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    base = os.path.join(ROOT, 'runs', f'{stamp}_{scenario_name}')
+    os.makedirs(os.path.dirname(base), exist_ok=True)
+    for n in range(1, 10000):
+        out = base if n == 1 else f'{base}-{n}'
         try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+            os.mkdir(out)  # atomic: two runs started in the same second get two folders
+            return out
+        except FileExistsError:
+            continue
+    raise UsageError(f'no free run folder name under {base}')
 
 
-class OracleDiagnoser:
-    """A perfect diagnoser from ground truth, for evaluating the rest of the graph."""
-
-    def __init__(self, node, delay_s):
-        self.delay_s = delay_s
-        self.published = ()
-        self.pub = node.create_publisher(Diagnosis, topics.DIAGNOSIS, topics.LATCHED_QOS)
-
-    def update(self, truth_msg):
-        t_s = time_to_seconds(truth_msg.header.stamp)
-        known = tuple(sorted((f.fault_id, f.final_magnitude, f.onset_time_s)
-                             for f in truth_msg.active_faults
-                             if f.onset_time_s + self.delay_s <= t_s))
-        if known == self.published:
-            return
-        self.published = known
-        msg = Diagnosis(diagnoser='oracle', status=Diagnosis.STATUS_IDENTIFIED if known
-                        else Diagnosis.STATUS_NOMINAL)
-        msg.header.stamp = truth_msg.header.stamp
-        if known:
-            first = min(onset for _, _, onset in known) + self.delay_s
-            msg.detection_time = seconds_to_time(first)
-            msg.isolation_time = seconds_to_time(first)
-        for fault_id, magnitude, _ in known:
-            msg.candidates.append(FaultCandidate(fault_id=fault_id, magnitude=magnitude,
-                                                 magnitude_std=0.0, weight=1.0 / len(known)))
-        self.pub.publish(msg)
+def atomic_write(path, data, mode='w'):
+    """Write a file completely or not at all (tmp file + rename)."""
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix='.tmp-', dir=directory)
+    try:
+        with os.fdopen(fd, mode, **({'encoding': 'utf-8'} if 'b' not in mode else {})) as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
 
 
-class Recorder:
-    """Collects what the run did from the graph (runs in this process)."""
+# ----------------------------------------------------------------------------
+# The runner's node: recorder, oracle, goals and plan; a sync participant.
+# ----------------------------------------------------------------------------
+def make_runner_node(args, mission, order, speed):
+    import rclpy
+    from k11_conversions import topics
+    from k11_conversions.convert import seconds_to_time, time_to_seconds
+    from k11_conversions.node_main import quiet_subscription
+    from k11_conversions.sync import SyncParticipant
+    from k11_core.report import COLUMN, samples_row
+    from k11_core.timing import PeriodicGate
+    from k11_msgs.msg import (Diagnosis, FaultCandidate, GroundTruth, MissionProgress,
+                              SyncAck, SyncBlock, Waypoint, WaypointList)
+    from nav_msgs.msg import Odometry
 
-    def __init__(self, node, oracle=None):
-        self.oracle = oracle
-        self.rows = []
-        self.row_gate = PeriodicGate(RECORD_PERIOD_S)
-        self.reached = []
-        self.eol_events = []
-        self.faults = {}
-        self.progress = None
-        self.estimates = {}
-        self.truth = None
-        node.create_subscription(GroundTruth, topics.GROUND_TRUTH, self.on_truth,
-                                 topics.STREAM_QOS)
-        # The estimate from the controller's decimated odometry mirror, not the
-        # 20 Hz VehicleState stream: the recorder only needs it at the truth rate.
-        node.create_subscription(Odometry, topics.STD_ODOM_ESTIMATE, self.on_state,
-                                 topics.MIRROR_QOS)
-        node.create_subscription(MissionProgress, topics.MISSION_PROGRESS, self.on_progress,
-                                 topics.LATCHED_QOS)
+    class OracleDiagnoser:
+        """A perfect diagnoser from ground truth, for evaluating the rest of the graph."""
 
-    def on_state(self, msg):
-        q = msg.pose.pose.orientation
-        # Keyed by the sensor stamp it answers: the estimate of time t arrives after
-        # the truth of time t, so rows are joined by stamp when the run ends.
-        self.estimates[round(time_to_seconds(msg.header.stamp), 3)] = (
-            msg.pose.pose.position.x, msg.pose.pose.position.y, 2.0 * math.atan2(q.z, q.w))
+        def __init__(self, node, sync, delay_s):
+            self.delay_s = delay_s
+            self.sync = sync
+            self.published = ()
+            self.pub = node.create_publisher(Diagnosis, topics.DIAGNOSIS, topics.LATCHED_QOS)
 
-    def samples(self):
-        """The recorded rows with the controller's estimate of the same instant."""
-        rows = np.array(self.rows)
-        cols = [COLUMN['est_x_m'], COLUMN['est_y_m'], COLUMN['est_theta_rad']]
-        for row in rows:
-            row[cols] = self.estimates.get(round(row[COLUMN['t_s']], 3), (math.nan,) * 3)
-        return rows
+        def update(self, truth_msg):
+            t_s = time_to_seconds(truth_msg.header.stamp)
+            known = tuple(sorted((f.fault_id, f.final_magnitude, f.onset_time_s)
+                                 for f in truth_msg.active_faults
+                                 if f.onset_time_s + self.delay_s <= t_s + 1e-9))
+            if known == self.published:
+                return
+            self.published = known
+            msg = Diagnosis(diagnoser='oracle', status=Diagnosis.STATUS_IDENTIFIED if known
+                            else Diagnosis.STATUS_NOMINAL)
+            msg.header.stamp = truth_msg.header.stamp
+            if known:
+                first = min(onset for _, _, onset in known) + self.delay_s
+                msg.detection_time = seconds_to_time(first)
+                msg.isolation_time = seconds_to_time(first)
+            for fault_id, magnitude, _ in known:
+                msg.candidates.append(FaultCandidate(fault_id=fault_id, magnitude=magnitude,
+                                                     magnitude_std=0.0,
+                                                     weight=1.0 / len(known)))
+            self.sync.publish(self.pub, msg, topics.DIAGNOSIS)
 
-    def on_progress(self, msg):
-        self.progress = msg
-        self.reached = list(zip((int(i) for i in msg.reached_ids),
-                                (float(t) for t in msg.reached_times_s)))
+    class Runner:
+        """Collects what the run did from the graph; decides at block boundaries when it ends."""
 
-    def on_truth(self, msg):
-        self.truth = msg
-        if self.oracle is not None:
-            self.oracle.update(msg)
-        self.eol_events = [(e.event, e.time_s, e.detail) for e in msg.eol_events]
-        for f in msg.active_faults:
-            self.faults[f.fault_id] = (f.fault_id, f.final_magnitude, f.onset_time_s)
-        t_s = time_to_seconds(msg.header.stamp)
-        if not self.row_gate.due(t_s):
-            return
+        INPUTS = (topics.GROUND_TRUTH, topics.STD_ODOM_ESTIMATE, topics.MISSION_PROGRESS)
+
+        def __init__(self, node):
+            self.node = node
+            self.rows = []
+            self.row_gate = PeriodicGate(RECORD_PERIOD_S)
+            self.reached = []
+            self.eol_events = []
+            self.faults = {}
+            self.progress = None
+            self.estimates = {}
+            self.truth = None
+            self.end_reason = ''
+            self.block_index = -1
+            self.block_end_s = 0.0
+            self.acks = {}
+            self.sync = SyncParticipant(node, RECORDER, self.INPUTS, self.on_block,
+                                        ready=self.matched)
+            self.oracle = (OracleDiagnoser(node, self.sync, args.oracle_diagnosis)
+                           if args.oracle_diagnosis is not None else None)
+            quiet = quiet_subscription()
+            self.subs = [
+                node.create_subscription(GroundTruth, topics.GROUND_TRUTH, self.on_truth,
+                                         topics.STREAM_QOS, event_callbacks=quiet),
+                # The estimate from the controller's decimated odometry mirror (reliable
+                # from k11_lc), not the 20 Hz VehicleState: the record needs it at 1 Hz.
+                node.create_subscription(Odometry, topics.STD_ODOM_ESTIMATE, self.on_state,
+                                         topics.MIRROR_RELIABLE_QOS, event_callbacks=quiet),
+                node.create_subscription(MissionProgress, topics.MISSION_PROGRESS,
+                                         self.on_progress, topics.LATCHED_READER_QOS)]
+            node.create_subscription(SyncBlock, topics.SYNC_BLOCK, self.on_sync_block,
+                                     topics.SYNC_READER_QOS)
+            node.create_subscription(SyncAck, topics.SYNC_ACK, self.on_ack,
+                                     topics.SYNC_READER_QOS)
+            self.pub_plan = node.create_publisher(WaypointList, topics.PLAN, topics.LATCHED_QOS)
+            self.pub_goals = node.create_publisher(WaypointList, topics.MISSION_GOALS,
+                                                   topics.LATCHED_QOS)
+            # Goals and plan before anything starts: block 0 waits until the
+            # controller holds them (the record then starts at t = 0 with a plan).
+            self.sync.publish(self.pub_goals, goals_message(mission), topics.MISSION_GOALS)
+            self.sync.publish(self.pub_plan, plan_message(mission, order, speed, plan_id=1),
+                              topics.PLAN)
+
+        def matched(self):
+            return all(sub.get_publisher_count() > 0 for sub in self.subs[:2])
+
+        # -- streams ------------------------------------------------------------
+        def on_state(self, msg):
+            q = msg.pose.pose.orientation
+            # Keyed by the sensor stamp it answers: joined to truth rows by stamp.
+            self.estimates[round(time_to_seconds(msg.header.stamp), 3)] = (
+                msg.pose.pose.position.x, msg.pose.pose.position.y,
+                2.0 * math.atan2(q.z, q.w))
+            self.sync.received(topics.STD_ODOM_ESTIMATE)
+
+        def on_progress(self, msg):
+            self.progress = msg
+            self.reached = list(zip((int(i) for i in msg.reached_ids),
+                                    (float(t) for t in msg.reached_times_s)))
+            self.sync.received(topics.MISSION_PROGRESS)
+
+        def on_truth(self, msg):
+            self.truth = msg
+            if self.oracle is not None:
+                self.oracle.update(msg)
+            self.eol_events = [(e.event, e.time_s, e.detail) for e in msg.eol_events]
+            for f in msg.active_faults:
+                self.faults[f.fault_id] = (f.fault_id, f.final_magnitude, f.onset_time_s)
+            t_s = time_to_seconds(msg.header.stamp)
+            if self.row_gate.due(t_s):
+                self.rows.append(truth_row(msg, t_s))
+            self.sync.received(topics.GROUND_TRUTH)
+
+        def on_sync_block(self, msg):
+            self.block_index = int(msg.index)
+            self.block_end_s = time_to_seconds(msg.header.stamp)
+
+        def on_ack(self, msg):
+            self.acks[msg.participant] = int(msg.index)
+
+        # -- the sync point -----------------------------------------------------
+        def on_block(self, index, end_s):
+            """Every message of blocks <= index is in: decide whether the run ends."""
+            progress = self.progress
+            if progress is not None and progress.state == MissionProgress.STATE_COMPLETE:
+                self.end_reason = 'mission complete: every planned waypoint reached'
+            elif self.eol_events:
+                e = self.eol_events[0]
+                self.end_reason = f'end of life: {e[0]} at {e[1]:.1f} s ({e[2]})'
+            elif end_s >= args.max_sim_time - 1e-9:
+                self.end_reason = f'max simulated time {args.max_sim_time:g} s reached'
+            return not self.end_reason  # no ack once ended: the graph holds there
+
+        def samples(self):
+            """The recorded rows with the controller's estimate of the same instant."""
+            rows = np.array(self.rows)
+            cols = [COLUMN['est_x_m'], COLUMN['est_y_m'], COLUMN['est_theta_rad']]
+            for row in rows:
+                row[cols] = self.estimates.get(round(row[COLUMN['t_s']], 3), (math.nan,) * 3)
+            return rows
+
+        def waiting_for(self):
+            """Who the graph waits for now (for a hang report)."""
+            lacking = self.sync.gate.lacking()
+            if self.sync.gate.pending_index is not None and lacking:
+                topics_short = ', '.join(f'{t} ({have} of {need})'
+                                         for t, (have, need) in lacking.items())
+                return f'the publishers of {topics_short} (block {self.sync.gate.pending_index})'
+            late = sorted(p for p, k in self.acks.items() if k < self.block_index)
+            missing = [p for p in self.sync.last_block_participants
+                       if p not in self.acks or self.acks[p] < self.block_index]
+            if missing or late:
+                return (f"participant(s) {', '.join(sorted(set(missing) | set(late)))} "
+                        f'(no ack of block {self.block_index})')
+            return f'the simulator (every participant acknowledged block {self.block_index})'
+
+    def truth_row(msg, t_s):
         half = len(msg.cell_soc) // 2
         values = {
             't_s': t_s, 'x_m': msg.x_m, 'y_m': msg.y_m,
@@ -198,127 +425,219 @@ class Recorder:
             values[f'motor_current_{w}_a'] = msg.battery_side_current_a[k]
             values[f'winding_temp_{w}_degc'] = msg.winding_temp_degc[k]
             values[f'surface_temp_{w}_degc'] = msg.surface_temp_degc[k]
-        self.rows.append(samples_row(values))
+        return samples_row(values)
+
+    def plan_message(mission, order, speed, plan_id):
+        msg = WaypointList(ordered=True, plan_id=plan_id, planner='mission_runner/shortest_tour')
+        msg.header.frame_id = 'map'
+        for wid in order:
+            w = mission.waypoint(wid)
+            msg.waypoints.append(Waypoint(id=w.id, x_m=w.x_m, y_m=w.y_m, reward=float(w.reward)))
+        msg.leg_speed_m_s = [float(speed)] * len(order)
+        msg.predicted_reward = float(sum(mission.waypoint(i).reward for i in order))
+        for name in ('predicted_energy_j', 'predicted_duration_s', 'predicted_health_margin_s'):
+            setattr(msg, name, math.nan)
+        return msg
+
+    def goals_message(mission):
+        msg = WaypointList(ordered=False, plan_id=0, planner='mission_file')
+        msg.header.frame_id = 'map'
+        for w in mission.waypoints:
+            msg.waypoints.append(Waypoint(id=w.id, x_m=w.x_m, y_m=w.y_m, reward=float(w.reward)))
+        for name in ('predicted_reward', 'predicted_energy_j', 'predicted_duration_s',
+                     'predicted_health_margin_s'):
+            setattr(msg, name, math.nan)
+        return msg
+
+    node = rclpy.create_node('k11_mission_runner')
+    return node, Runner(node)
 
 
-def plan_message(mission, order, speed, plan_id):
-    msg = WaypointList(ordered=True, plan_id=plan_id, planner='mission_runner/shortest_tour')
-    msg.header.frame_id = 'map'
-    for wid in order:
-        w = mission.waypoint(wid)
-        msg.waypoints.append(Waypoint(id=w.id, x_m=w.x_m, y_m=w.y_m, reward=float(w.reward)))
-    msg.leg_speed_m_s = [float(speed)] * len(order)
-    msg.predicted_reward = float(sum(mission.waypoint(i).reward for i in order))
-    for name in ('predicted_energy_j', 'predicted_duration_s', 'predicted_health_margin_s'):
-        setattr(msg, name, math.nan)
-    return msg
+def domain_is_busy(domain_id):
+    """True when another rover or simulator (a /k11/sensors or sync publisher) is on the
+    domain. Looked for with a bare node before the runner's own exists, so nothing of
+    this run reaches the other graph."""
+    import rclpy
+    from k11_conversions import topics
+    from k11_conversions.node_main import make_executor
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        probe = rclpy.create_node('k11_domain_probe', context=context)
+        executor = make_executor(context=context)
+        executor.add_node(probe)
+        deadline = time.monotonic() + DISCOVERY_WAIT_S
+        busy = False
+        while time.monotonic() < deadline and not busy:
+            executor.spin_once(timeout_sec=0.1)
+            busy = (probe.count_publishers(topics.SENSORS) > 0
+                    or probe.count_publishers(topics.SYNC_BLOCK) > 0)
+        executor.shutdown()
+        probe.destroy_node()
+        return busy
+    finally:
+        rclpy.try_shutdown(context=context)
 
 
-def goals_message(mission):
-    msg = WaypointList(ordered=False, plan_id=0, planner='mission_file')
-    msg.header.frame_id = 'map'
-    for w in mission.waypoints:
-        msg.waypoints.append(Waypoint(id=w.id, x_m=w.x_m, y_m=w.y_m, reward=float(w.reward)))
-    for name in ('predicted_reward', 'predicted_energy_j', 'predicted_duration_s',
-                 'predicted_health_margin_s'):
-        setattr(msg, name, math.nan)
-    return msg
-
-
+# ----------------------------------------------------------------------------
 def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
-    scenario_file = scenario_path(args.scenario)
-    scenario = load_scenario(scenario_file)
-    mission = load_mission(args.mission)
-    speed = args.speed if args.speed is not None else mission.cruise_speed_m_s
+    try:
+        scenario_file, scenario, mission_file, mission, speed = validate(args)
+        graph, participants = build_graph(args, scenario_file)
+    except UsageError as exc:
+        print(f'run_mission: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+
+    from k11_core.mission import shortest_open_tour
     tour_m, order = shortest_open_tour(mission)
-    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
-    out = args.out or os.path.join(ROOT, 'runs', f'{stamp}_{scenario.name}')
-    log_dir = os.path.join(out, 'logs')
-    os.makedirs(log_dir, exist_ok=True)
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     os.environ.update(env)
+
+    if domain_is_busy(args.domain_id):
+        print(f'run_mission: ROS domain {args.domain_id} already carries a /k11/sensors '
+              'publisher (another rover or simulator): refusing to mix two rovers\' data; '
+              'choose another --domain-id', file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        out = make_run_folder(args, scenario.name)
+        log_dir = os.path.join(out, 'logs')
+        os.makedirs(log_dir)
+    except (OSError, UsageError) as exc:
+        print(f'run_mission: cannot create the run folder: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+
+    import rclpy
+    from k11_conversions.node_main import make_executor
+    rclpy.init(domain_id=args.domain_id)
+    node, runner = make_runner_node(args, mission, order, speed)
+    executor = make_executor()
+    executor.add_node(node)
+
     print(f"K11 mission '{mission.name}' ({len(mission.waypoints)} goals, tour {tour_m:.0f} m), "
           f"scenario '{scenario.name}', {speed:g} m/s, controller {args.controller}; "
-          f'ROS domain {args.domain_id}; run folder {out}', flush=True)
+          f"graph {os.path.relpath(args.graph, ROOT)} ({', '.join(graph.labels)}; sync "
+          f"{', '.join(participants)}); ROS domain {args.domain_id}; run folder {out}",
+          flush=True)
 
-    rclpy.init(domain_id=args.domain_id)
-    node = rclpy.create_node('k11_mission_runner')
-    oracle = (OracleDiagnoser(node, args.oracle_diagnosis)
-              if args.oracle_diagnosis is not None else None)
-    recorder = Recorder(node, oracle)
-    pub_plan = node.create_publisher(WaypointList, topics.PLAN, topics.LATCHED_QOS)
-    pub_goals = node.create_publisher(WaypointList, topics.MISSION_GOALS, topics.LATCHED_QOS)
-    pub_goals.publish(goals_message(mission))
-    pub_plan.publish(plan_message(mission, order, speed, plan_id=1))
-
-    processes = {
-        'lc': start_process('k11_lc', 'lc_node', {
-            'use_sim_time': True, 'controller': args.controller,
-            'odometry_period_s': 1.0}, log_dir, env),
-        'sim': start_process('k11_sim', 'sim_node', {
-            'scenario_file': scenario_file, 'time_mode': 'lockstep',
-            # The oracle needs truth often enough to honour its delay.
-            'truth_rate_hz': 4.0 if oracle is not None else 1.0, 'mirror_rate_hz': 1.0,
-            'clock_rate_hz': 4.0,  # the LC steps on sensor stamps; /clock drives its timers
-            'duration_s': args.max_sim_time}, log_dir, env),
-    }
+    supervisor = ProcessSupervisor()
+    stop_signal = []
+    supervisor.install_signal_handlers(lambda signum: stop_signal.append(signum))
     wall_start = time.monotonic()
-    last_print = 0.0
-    end_reason = ''
+    watch = ProgressWatch(args.hang_timeout)
+    end_reason, exit_code = '', EXIT_OK
     try:
+        for spec in graph.processes:
+            supervisor.start(spec.label, command_line(spec),
+                             os.path.join(log_dir, f'{spec.label}.log'), process_env(spec, env))
+        last_print = -math.inf
         while not end_reason:
-            rclpy.spin_once(node, timeout_sec=0.1)
-            truth, progress = recorder.truth, recorder.progress
-            t_s = time_to_seconds(truth.header.stamp) if truth else 0.0
+            executor.spin_once(timeout_sec=0.05)
+            truth, progress = runner.truth, runner.progress
+            t_s = runner.block_end_s
             wall = time.monotonic() - wall_start
-            for name, proc in processes.items():
-                if proc.poll() is not None:
-                    end_reason = f'{name} process exited with code {proc.returncode}'
-            if progress is not None and progress.state == MissionProgress.STATE_COMPLETE:
-                end_reason = 'mission complete: every planned waypoint reached'
-            elif recorder.eol_events:
-                e = recorder.eol_events[0]
-                end_reason = f'end of life: {e[0]} at {e[1]:.1f} s ({e[2]})'
-            elif t_s >= args.max_sim_time - 1.0:
-                end_reason = f'max simulated time {args.max_sim_time:g} s reached'
-            elif wall > args.wall_timeout:
-                end_reason = f'wall timeout {args.wall_timeout:g} s'
+            watch.update(t_s)
+            if runner.end_reason:
+                end_reason = runner.end_reason
+            elif stop_signal:
+                end_reason = f'interrupted ({signal.Signals(stop_signal[0]).name})'
+                exit_code = EXIT_SIGNAL.get(stop_signal[0], 130)
+            else:
+                for label, code in supervisor.poll():
+                    end_reason = f"node process '{label}' exited with code {code}"
+                    exit_code = EXIT_NODE_DIED
+                if not end_reason and watch.stalled():
+                    end_reason = (f'hung: no simulated-time progress for {args.hang_timeout:g} s '
+                                  f'at t={t_s:.1f} s, waiting for {runner.waiting_for()}')
+                    exit_code = EXIT_HUNG
+                elif not end_reason and wall > args.wall_timeout:
+                    end_reason = f'wall timeout {args.wall_timeout:g} s'
+                    exit_code = EXIT_WALL_TIMEOUT
             if not args.quiet and (wall - last_print >= 5.0 or end_reason) and truth:
                 last_print = wall
                 soc = 100 * float(np.mean(truth.cell_soc))
-                n_reached = len(recorder.reached)
-                print(f'  t={t_s:8.0f} s ({t_s / max(wall, 1e-9):5.0f}x)  pos=({truth.x_m:7.1f},'
-                      f'{truth.y_m:7.1f}) m  SOC {soc:5.1f} %  reached {n_reached}/{len(order)}'
-                      f'  next w{progress.current_waypoint_id if progress else "?"}', flush=True)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        end_reason = 'interrupted'
+                tt = time_of(truth)
+                print(f'  t={tt:8.0f} s ({tt / max(wall, 1e-9):5.0f}x)  pos=({truth.x_m:7.1f},'
+                      f'{truth.y_m:7.1f}) m  SOC {soc:5.1f} %  reached {len(runner.reached)}/'
+                      f'{len(order)}  next w{progress.current_waypoint_id if progress else "?"}',
+                      flush=True)
+    except KeyboardInterrupt:
+        end_reason, exit_code = 'interrupted (SIGINT)', 130
     finally:
-        for proc in processes.values():
-            stop_process(proc)
+        # CPU per process before they stop (the benchmark reads it from run_info.json).
+        cpu = {label: process_cpu_s(pid) for label, pid in supervisor.pids.items()}
+        cpu[RECORDER] = time.process_time()
+        supervisor.stop_all(first_signal=signal.SIGTERM)
+        supervisor.restore_signal_handlers()
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+    wall_time_s = time.monotonic() - wall_start
+    if exit_code != EXIT_OK:
+        print(f'run_mission: {end_reason}; logs in {log_dir}', file=sys.stderr)
+    return save_results(args, out, scenario, mission, order, speed, runner, graph, participants,
+                        end_reason, exit_code, wall_time_s, cpu)
 
-    if not recorder.rows:
-        print(f'no ground truth was recorded ({end_reason}); see {log_dir}', file=sys.stderr)
-        return 1
+
+def process_cpu_s(pid):
+    """User + system CPU time of a running process, s (None when it is gone)."""
+    try:
+        with open(f'/proc/{pid}/stat', encoding='ascii') as handle:
+            fields = handle.read().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def time_of(truth):
+    return truth.header.stamp.sec + truth.header.stamp.nanosec * 1e-9
+
+
+def save_results(args, out, scenario, mission, order, speed, runner, graph, participants,
+                 end_reason, exit_code, wall_time_s, cpu):
+    from k11_core.report import RunRecord, plot_run, summary_text
+    info = {'command': sys.argv, 'exit_code': exit_code, 'end_reason': end_reason,
+            'wall_time_s': round(wall_time_s, 3), 'ros_domain_id': args.domain_id,
+            'sim_time_s': runner.block_end_s, 'cpu_s': cpu,
+            'graph_file': os.path.abspath(args.graph), 'sync_participants': participants,
+            'started': datetime.datetime.now().isoformat(timespec='seconds')}
+    if not runner.rows:
+        print(f'no ground truth was recorded ({end_reason}); see {out}/logs', file=sys.stderr)
+        try:
+            atomic_write(os.path.join(out, 'run_info.json'), json.dumps(info, indent=2) + '\n')
+        except OSError:
+            pass
+        return exit_code or EXIT_NODE_DIED
     record = RunRecord(
         scenario=scenario.name, controller=args.controller,
         waypoints=[(w.id, w.x_m, w.y_m, float(w.reward)) for w in mission.waypoints],
         plan=list(order), cruise_speed_m_s=speed,
-        samples=recorder.samples(),
-        reached=recorder.reached, eol_events=recorder.eol_events,
-        faults=list(recorder.faults.values()), end_reason=end_reason,
-        wall_time_s=time.monotonic() - wall_start)
-    record.save(os.path.join(out, 'run.npz'))
+        samples=runner.samples(),
+        reached=runner.reached, eol_events=runner.eol_events,
+        faults=list(runner.faults.values()), end_reason=end_reason,
+        wall_time_s=wall_time_s)
     text = summary_text(record)
-    with open(os.path.join(out, 'summary.txt'), 'w', encoding='utf-8') as handle:
-        handle.write(text + '\n')
-    plot_run(record, os.path.join(out, 'mission.png'))
+    try:
+        record.save(os.path.join(out, 'run.npz'))
+        atomic_write(os.path.join(out, 'summary.txt'), text + '\n')
+        atomic_write(os.path.join(out, 'graph.launch.yaml'), to_yaml(graph))
+        atomic_write(os.path.join(out, 'run_info.json'), json.dumps(info, indent=2) + '\n')
+        png = os.path.join(out, '.mission.tmp.png')
+        try:
+            plot_run(record, png)
+            os.replace(png, os.path.join(out, 'mission.png'))
+        finally:
+            if os.path.exists(png):
+                os.unlink(png)
+    except OSError as exc:
+        print(text)
+        print(f'run_mission: could not save the results in {out}: {exc}', file=sys.stderr)
+        return exit_code or EXIT_SAVE_FAILED
     print(text)
-    print(f'run folder: {out} (mission.png, summary.txt, run.npz, logs/)')
-    return 0
+    print(f'run folder: {out} (mission.png, summary.txt, run.npz, run_info.json, '
+          'graph.launch.yaml, logs/)')
+    return exit_code
 
 
 if __name__ == '__main__':

@@ -26,10 +26,12 @@ k11_hw_bridge:
     # Safety
     max_speed_rad_s: 8.0          # = RoverParameters.max_wheel_speed_rad_s (2.0 m/s at r = 0.2 m)
     max_accel_rad_s2: 4.0         # 0.8 m/s^2 at the wheel rim
-    watchdog_timeout_s: 0.5       # no /k11/wheel_cmd for this long -> zero speed
+    watchdog_timeout_s: 0.5       # no /k11/wheel_cmd for this long -> zero speed (= the
+                                  # controllers' own 0.5 s command timeout, dbc/k11.dbc)
     # Bus failures
-    reconnect_initial_s: 0.1      # back-off doubles per failed reopen ...
+    reconnect_initial_s: 0.1      # back-off doubles per bus failure / failed reopen ...
     reconnect_max_s: 5.0          # ... up to this
+    reconnect_reset_after_s: 10.0 # ... and falls back to initial only after this long healthy
     tx_failures_for_bus_off: 3
     shed_frames_older_than_s: 0.5
     record_path: ''               # e.g. /tmp/k11_can.log (candump -L) or .asc

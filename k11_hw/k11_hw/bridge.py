@@ -3,7 +3,8 @@
 Receives the BMS, DAQ and motor-controller frames (K11 DBC) and the phone's UDP
 datagrams, merges them into :class:`k11_core.types.SensorReading` with each
 field's freshness tracked, turns wheel commands into motor-controller set-point
-frames behind the safety layer (watchdog, speed and acceleration limits, NaN
+frames behind the safety layer shared with the simulator node
+(:mod:`k11_core.command_safety`: watchdog, speed and acceleration limits, NaN
 refusal), injects software faults when allowed (paper 3.3.3, 3.3.4, 3.3.6) and
 survives bad input and bus failures (counted, logged, recovered).
 
@@ -27,13 +28,13 @@ from typing import Callable, Dict, List, Optional, Tuple
 import can
 import numpy as np
 
+from k11_core.command_safety import CommandDecision, CommandSafety, SafetyLimits
 from k11_core.faults import (FAULT_MODES, CELLS_PER_STRING, FaultInjection, FaultKind, WHEELS)
 from k11_core.sensor_faults import SensorFaultInjector
 from k11_core.types import ARRAY_FIELDS, SCALAR_FIELDS, SensorReading
 
 from .phone import PhoneDatagramError, PhoneReceiver, unpack_phone_datagram
 from .protocol import (MODE_DISABLE, MODE_ENABLE, SOURCES, FrameError, K11Protocol)
-from .safety import CommandDecision, CommandSafety, SafetyLimits
 
 LOG = logging.getLogger('k11_hw.bridge')
 
@@ -92,6 +93,7 @@ class BridgeConfig:
     watchdog_timeout_s: float = 0.5
     reconnect_initial_s: float = 0.1
     reconnect_max_s: float = 5.0
+    reconnect_reset_after_s: float = 10.0
     tx_failures_for_bus_off: int = 3
     shed_frames_older_than_s: float = 0.5
     record_path: str = ''
@@ -127,10 +129,17 @@ class BridgeConfig:
     def validate(self) -> None:
         for name in ('sample_rate_hz', 'command_rate_hz', 'bms_timeout_s', 'daq_timeout_s',
                      'mc_timeout_s', 'phone_timeout_s', 'reconnect_initial_s', 'reconnect_max_s',
-                     'max_speed_rad_s', 'max_accel_rad_s2', 'watchdog_timeout_s'):
+                     'reconnect_reset_after_s', 'max_speed_rad_s', 'max_accel_rad_s2',
+                     'watchdog_timeout_s'):
             value = getattr(self, name)
             if not value > 0.0:
                 raise ValueError(f'bridge setting {name} must be > 0, got {value}')
+        if self.reconnect_max_s < self.reconnect_initial_s:
+            raise ValueError(f'bridge setting reconnect_max_s ({self.reconnect_max_s}) must be '
+                             f'>= reconnect_initial_s ({self.reconnect_initial_s})')
+        if not math.isfinite(self.reconnect_reset_after_s):
+            raise ValueError('bridge setting reconnect_reset_after_s must be finite, got '
+                             f'{self.reconnect_reset_after_s}')
         if self.shed_frames_older_than_s < 0.0:
             raise ValueError('shed_frames_older_than_s must be >= 0 (0 = never shed)')
 
@@ -195,8 +204,34 @@ class _RateLimitedLog:
             LOG.warning('%s (%s #%d)', text, kind, n)
 
 
+class _ThrottledLog:
+    """At most one line per kind every ``period_s`` (on the caller's clock); the next
+    line logged says how many were suppressed since the previous one."""
+
+    def __init__(self, period_s: float) -> None:
+        self.period_s = period_s
+        self._last_s: Dict[str, float] = {}
+        self.suppressed: Counter = Counter()
+
+    def __call__(self, kind: str, level: int, now_s: float, text: str, *args) -> bool:
+        last = self._last_s.get(kind)
+        if last is not None and 0.0 <= now_s - last < self.period_s:
+            self.suppressed[kind] += 1
+            return False
+        n = self.suppressed.pop(kind, 0)
+        if n:
+            text += ' (%d similar line(s) suppressed in the last %.1f s)'
+            args = args + (n, now_s - last)
+        LOG.log(level, text, *args, stacklevel=2)   # the caller's line, not this one
+        self._last_s[kind] = now_s
+        return True
+
+
 class BridgeCore:
     """The bridge, minus ROS. See the module docstring; thread-safe."""
+
+    #: bus failure / reopen log lines: at most one of each kind per this many seconds
+    BUS_LOG_PERIOD_S = 10.0
 
     def __init__(self, config: Optional[BridgeConfig] = None,
                  bus_factory: Optional[Callable[[BridgeConfig], can.BusABC]] = None,
@@ -210,8 +245,12 @@ class BridgeCore:
         self._bus: Optional[can.BusABC] = None
         self._bus_state = 'closed'          # closed | open | recovering
         self._bus_failure_reason = ''
-        self._backoff_s = self.config.reconnect_initial_s
+        self._backoff_s = self.config.reconnect_initial_s   # the wait of the next failure
         self._next_reopen_s = 0.0
+        # When the bus came back after a failure (None: back-off at its initial value).
+        # The back-off resets only once the bus has stayed healthy reconnect_reset_after_s.
+        self._reopened_at_s: Optional[float] = None
+        self._bus_log = _ThrottledLog(self.BUS_LOG_PERIOD_S)
         self._consecutive_tx_failures = 0
         self._phone: Optional[PhoneReceiver] = None
         self._recorder: Optional[can.Listener] = None
@@ -317,16 +356,40 @@ class BridgeCore:
                     self._recorder.stop()
                     self._recorder = None
 
+    @property
+    def reconnect_backoff_s(self) -> float:
+        """The back-off the next bus failure (or failed reopen attempt) will wait, s."""
+        return self._backoff_s
+
+    def _maybe_reset_backoff(self, now_s: float) -> None:
+        """Back to reconnect_initial_s once the bus has stayed open, without a failure,
+        for reconnect_reset_after_s since it came back."""
+        if self._bus_state == 'open' and self._reopened_at_s is not None and \
+                now_s - self._reopened_at_s >= self.config.reconnect_reset_after_s:
+            self._reopened_at_s = None
+            self._backoff_s = self.config.reconnect_initial_s
+            self.counters['backoff_resets'] += 1
+
     def _bus_failed(self, reason: str, now_s: float) -> None:
-        """Bus-off or a dead interface: close, back off, reopen later from tick()."""
+        """Bus-off or a dead interface: close, back off, reopen later from tick().
+
+        The back-off doubles with every failure (and failed reopen) up to
+        reconnect_max_s; a bus that fails again within reconnect_reset_after_s
+        of coming back keeps the grown back-off, so a bus that goes bus-off
+        right after each reopen is not hammered every reconnect_initial_s.
+        """
         with self._lock:
             if self._bus_state == 'recovering':
                 return
+            self._maybe_reset_backoff(now_s)
             self.counters['bus_failures'] += 1
             self._bus_failure_reason = reason
-            LOG.error('CAN bus failure: %s; reopening in %.2f s', reason, self._backoff_s)
+            self._bus_log('bus_failure', logging.ERROR, now_s,
+                          'CAN bus failure: %s; reopening in %.2f s (failure #%d)', reason,
+                          self._backoff_s, self.counters['bus_failures'])
             self._shutdown_bus()
             self._bus_state = 'recovering'
+            self._reopened_at_s = None
             self._next_reopen_s = now_s + self._backoff_s
             self._backoff_s = min(2.0 * self._backoff_s, self.config.reconnect_max_s)
 
@@ -340,14 +403,19 @@ class BridgeCore:
             except Exception as exc:
                 self._bus_failure_reason = f'reopen failed: {exc}'
                 self._next_reopen_s = now_s + self._backoff_s
+                self._bus_log('reopen_failed', logging.WARNING, now_s,
+                              'CAN reopen failed (%s); next try in %.2f s', exc, self._backoff_s)
                 self._backoff_s = min(2.0 * self._backoff_s, self.config.reconnect_max_s)
-                LOG.warning('CAN reopen failed (%s); next try in %.2f s', exc, self._backoff_s)
                 return
             self._bus_state = 'open'
             self._consecutive_tx_failures = 0
-            self._backoff_s = self.config.reconnect_initial_s
+            # The back-off is kept: it resets only after reconnect_reset_after_s healthy.
+            self._reopened_at_s = now_s
             self.counters['reopens'] += 1
-            LOG.info('CAN bus reopened after: %s', self._bus_failure_reason)
+            self._bus_log('reopened', logging.INFO, now_s,
+                          'CAN bus reopened after: %s (next failure waits %.2f s unless the '
+                          'bus stays healthy for %.1f s)', self._bus_failure_reason,
+                          self._backoff_s, self.config.reconnect_reset_after_s)
 
     # ================================================================ receiving
     def handle_frame(self, msg: can.Message, now_s: Optional[float] = None) -> bool:
@@ -565,6 +633,21 @@ class BridgeCore:
             self._send_setpoints(now_s, self._fault_time(now_s, fault_time_s))
             return decision
 
+    def stop_wheels(self, now_s: Optional[float] = None,
+                    fault_time_s: Optional[float] = None) -> bool:
+        """Zero speed now (shutdown, deactivation): target and output set-points to 0 at
+        once (not rate limited, like the watchdog) and the four MC_Command frames sent
+        immediately, not at the next tick(). Returns True when all four went out (False:
+        bus down or send failed; the controllers then zero themselves after their own
+        0.5 s command timeout). Controllers disabled by an injected fault stay disabled.
+        """
+        now_s = self.clock() if now_s is None else now_s
+        with self._lock:
+            self.safety.stop(now_s)
+            before = self.counters['frames_tx']
+            self._send_setpoints(now_s, self._fault_time(now_s, fault_time_s))
+            return self.counters['frames_tx'] - before == len(WHEELS)
+
     def tick(self, now_s: Optional[float] = None, fault_time_s: Optional[float] = None) -> None:
         """Periodic duties (call at >= command_rate_hz): reopen a failed bus, watchdog,
         set-point refresh, rheostat refresh, fault schedule."""
@@ -572,6 +655,7 @@ class BridgeCore:
         t_fault = self._fault_time(now_s, fault_time_s)
         self._try_reopen(now_s)
         with self._lock:
+            self._maybe_reset_backoff(now_s)
             period = 1.0 / self.config.command_rate_hz
             modes, zero = self._controller_overrides(t_fault)
             overrides_changed = modes != self._last_modes or \
@@ -788,7 +872,8 @@ class BridgeCore:
                     out.append(HealthStatus(f'k11_hw: {source}', OK, 'ok', values))
             bus_values = {k: str(v) for k, v in sorted(self.counters.items())}
             bus_values.update({'interface': self.config.interface, 'channel': self.config.channel,
-                               'state': self._bus_state})
+                               'state': self._bus_state,
+                               'reconnect_backoff_s': f'{self._backoff_s:.3f}'})
             malformed = sum(v for k, v in self.counters.items() if k.startswith('malformed_'))
             if self._bus_state == 'open':
                 level, text = (WARN, f'{malformed} malformed frames dropped') if malformed else \

@@ -9,16 +9,21 @@ converts. Lifecycle:
 * activate: start receiving; publish /k11/sensors (k11_msgs/Sensors) at
   ``sample_rate_hz`` and /diagnostics (1 Hz); follow /k11/wheel_cmd; serve
   /k11/inject_fault and /k11/clear_faults;
-* deactivate: zero set-points to every controller, stop receiving;
+* deactivate: zero set-points to every controller (sent at once), stop receiving;
 * cleanup / shutdown: close the bus.
 
 With ``autostart`` (default) main() configures and activates at once (there is
-no ``ros2 lifecycle`` CLI on every machine).
+no ``ros2 lifecycle`` CLI on every machine). On SIGINT or SIGTERM (and any other
+exit of main()) it sends zero set-points to all four controllers, gives the
+interface a moment to put them on the wire, and only then closes the bus.
 """
 import dataclasses
+import signal
 import sys
+import time
 
 import rclpy
+import rclpy.logging
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from k11_conversions import topics
 from k11_conversions.convert import seconds_to_time, sensors_to_msg
@@ -67,6 +72,8 @@ PARAMETERS = (
           (0.001, 60.0)),
     Param('reconnect_max_s', 5.0, 'Longest back-off between reopen attempts, s',
           (0.001, 600.0)),
+    Param('reconnect_reset_after_s', 10.0, 'The back-off returns to reconnect_initial_s only '
+          'after the reopened bus has stayed healthy this long, s', (0.001, 86400.0)),
     Param('tx_failures_for_bus_off', 3, 'Consecutive send failures treated as bus-off',
           (1, 1000)),
     Param('shed_frames_older_than_s', 0.5, 'Drop (count) received frames older than this '
@@ -83,6 +90,9 @@ PARAMETERS = (
 )
 _NODE_ONLY = ('diagnostics_rate_hz', 'mirror_rate_hz', 'encoder_counts_per_rev', 'autostart')
 CELL_CAPACITY_AH = 2.2  # the 18650 cells of paper 3.1
+# After the zero set-points and before closing the bus: time for an interface with its
+# own transmit queue (USB adapters) to send them (4 frames take < 1 ms at 500 kbit/s).
+STOP_DRAIN_S = 0.05
 
 
 class BridgeNode(LifecycleNode):
@@ -165,7 +175,7 @@ class BridgeNode(LifecycleNode):
             self.destroy_service(srv)
         self._services = []
         if self.core is not None:
-            self.core.command_wheels([0.0] * 4)   # stop the rover before we stop listening
+            self.core.stop_wheels()   # zero set-points now, before we stop listening
             self.core.stop()
 
     def on_deactivate(self, state: State) -> TransitionCallbackReturn:
@@ -255,10 +265,44 @@ class BridgeNode(LifecycleNode):
         return response
 
 
+def _stop_and_close(node: BridgeNode, why: str) -> None:
+    """Zero set-points on the bus, then close it (main()'s last act, whatever ended it)."""
+    # A second Ctrl-C / SIGTERM must not cut this short: ignore both until the bus is
+    # closed (bounded: a send times out after 10 ms, the receiver joins within 2 s).
+    # rclpy.try_shutdown() later restores the handlers it had replaced.
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        try:
+            signal.signal(sig, signal.SIG_IGN)
+        except (ValueError, OSError):   # not the main thread: nothing to guard
+            pass
+    core, node.core = node.core, None
+    state = core.bus_state
+    try:
+        sent = core.stop_wheels()
+        time.sleep(STOP_DRAIN_S)
+    finally:
+        core.close()
+    text = (f'{why}: zero set-points sent to all 4 motor controllers, CAN bus closed' if sent
+            else f'{why}: zero set-points could NOT be sent (bus {state}); the controllers '
+                 'zero themselves after their 0.5 s command timeout; CAN bus closed')
+    try:
+        # After SIGINT/SIGTERM the context is shut down: the node's logger would also try
+        # (and fail, noisily) to publish on /rosout, so log to the console only.
+        logger = node.get_logger() if node.context.ok() else \
+            rclpy.logging.get_logger('k11_hw_bridge_main')
+        if sent:
+            logger.info(text)
+        else:
+            logger.warning(text)
+    except Exception:   # logging after rclpy's shutdown must not hide the stop
+        print(f'k11_hw bridge_node: {text}', file=sys.stderr)
+
+
 def main(args=None) -> int:
     rclpy.init(args=args)
     node = None
     code = 0
+    why = 'exit'
     try:
         node = BridgeNode()
         if node._cfg['autostart']:
@@ -272,12 +316,14 @@ def main(args=None) -> int:
     except ParameterError as exc:
         print(f'k11_hw bridge_node: {exc}', file=sys.stderr)
         code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+    except KeyboardInterrupt:
+        why = 'SIGINT'
+    except ExternalShutdownException:
+        why = 'shutdown (SIGTERM or SIGINT)'
     finally:
         if node is not None:
             if node.core is not None:
-                node.core.close()
+                _stop_and_close(node, why)
             node.destroy_node()
         rclpy.try_shutdown()
     return code

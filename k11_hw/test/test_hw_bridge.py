@@ -1,5 +1,7 @@
 """BridgeCore: opening, staleness, safety, bus failures, fault injection, fuzz (ROS-free)."""
+import logging
 import math
+import re
 
 import can
 import numpy as np
@@ -11,7 +13,6 @@ from k11_hw.bridge import (CAN_ERR_BUSOFF, ERROR, OK, WARN, BridgeConfig, Bridge
                            BridgeOpenError, FaultInjectionRefused)
 from k11_hw.phone import PhoneSample, PhoneSender, pack_phone_datagram
 from k11_hw.protocol import MODE_DISABLE, MODE_ENABLE, K11Protocol
-from k11_hw.safety import CommandSafety, SafetyLimits
 
 PROTO = K11Protocol()
 
@@ -135,30 +136,7 @@ def test_phone_refuses_non_loopback():
 
 
 # ------------------------------------------------------------------ safety
-def test_safety_limits_unit():
-    s = CommandSafety(SafetyLimits(max_speed_rad_s=3.0, max_accel_rad_s2=2.0,
-                                   watchdog_timeout_s=0.5))
-    cmd = np.array([5.0, -5.0, 1.0, 0.0])
-    d = s.command(cmd, 0.0)
-    assert d.accepted and 'clamped' in d.reason
-    np.testing.assert_array_equal(cmd, [5.0, -5.0, 1.0, 0.0])   # input untouched
-    np.testing.assert_array_equal(s.target_rad_s, [3.0, -3.0, 1.0, 0.0])
-    outs = [s.step(0.05 * k) for k in range(1, 5)]
-    # acceleration limit: at most 2 rad/s^2 * 0.05 s = 0.1 rad/s per step (first step dt=0)
-    diffs = np.abs(np.diff(np.vstack([np.zeros(4)] + outs), axis=0))
-    assert np.all(diffs <= 0.1 + 1e-12) and diffs.max() == pytest.approx(0.1)
-    bad = s.command([math.nan, 0, 0, 0], 0.3)
-    assert not bad.accepted and 'refused' in bad.reason and s.refused == 1
-    assert not s.command([1.0, 2.0], 0.3).accepted
-    np.testing.assert_array_equal(s.target_rad_s, [3.0, -3.0, 1.0, 0.0])   # kept
-    # NaN does not feed the watchdog: 0.5 s after the last good command, all zero.
-    assert not s.check_watchdog(0.45)
-    np.testing.assert_array_equal(s.step(0.55), np.zeros(4))
-    assert s.watchdog_tripped and s.watchdog_trips == 1
-    with pytest.raises(ValueError):
-        SafetyLimits(max_speed_rad_s=math.nan)
-
-
+# CommandSafety itself: src/k11_core/test/test_command_safety.py (pure).
 def test_bridge_watchdog_and_limits_on_the_bus():
     channel = unique_channel()
     listener = can.Bus(interface='virtual', channel=channel)
@@ -187,6 +165,50 @@ def test_bridge_watchdog_and_limits_on_the_bus():
     finally:
         core.close()
         listener.shutdown()
+
+
+def test_watchdog_default_is_the_dbc_controller_timeout():
+    """The software watchdog (k11_core.command_safety) and the motor controllers' own
+    command timeout (dbc/k11.dbc MC_Command_* comments; the virtual K11) agree: 0.5 s."""
+    from k11_core.command_safety import SafetyLimits
+    from k11_hw.virtual_k11 import VirtualK11Config
+    for wheel in ('FL', 'FR', 'BL', 'BR'):
+        comment = PROTO.db.get_message_by_name(f'MC_Command_{wheel}').comment
+        match = re.search(r'zeroes its set-point after ([0-9.]+) s without one', comment)
+        assert match, comment
+        assert float(match.group(1)) == 0.5
+    assert SafetyLimits().watchdog_timeout_s == 0.5
+    assert BridgeConfig().watchdog_timeout_s == 0.5
+    assert VirtualK11Config().controller_timeout_s == 0.5
+
+
+def test_stop_wheels_sends_zero_at_once_not_rate_limited():
+    channel = unique_channel()
+    listener = can.Bus(interface='virtual', channel=channel)
+    core = _core(channel=channel, max_accel_rad_s2=4.0, allow_fault_injection=True)
+    core.open()
+    try:
+        for k in range(40):                          # 2 s of commands: at 3 rad/s
+            core.command_wheels([3.0, -3.0, 2.0, 1.0], 0.05 * k)
+        _decode_commands(listener)
+        core.inject_fault(FaultInjection.checked('motor_controller_disabled:BL'), now_s=2.0)
+        _decode_commands(listener)
+        # command_wheels([0]*4) would only step down by 4 rad/s^2 * dt; stop_wheels: 0 now.
+        assert core.stop_wheels(2.01) is True
+        sent = _decode_commands(listener)
+        assert sent == {0: (0.0, MODE_ENABLE), 1: (0.0, MODE_ENABLE), 2: (0.0, MODE_DISABLE),
+                        3: (0.0, MODE_ENABLE)}
+        assert core.last_setpoints_rad_s.tolist() == [0.0] * 4
+        core.tick(2.02)                              # and it stays zero
+        assert all(sp == 0.0 for sp, _ in _decode_commands(listener).values())
+        # A ramp afterwards starts from zero again (4 rad/s^2 * 0.04 s since the stop's step).
+        core.command_wheels([3.0] * 4, 2.05)
+        assert core.last_setpoints_rad_s[0] == pytest.approx(0.16)
+    finally:
+        core.close()
+        listener.shutdown()
+    assert core.stop_wheels(3.0) is False            # bus closed: nothing went out
+    assert core.counters['frames_tx_skipped_bus_down'] == 4
 
 
 # ------------------------------------------------------------------ bus failures
@@ -243,6 +265,173 @@ def test_bus_off_recovery_with_backoff():
     finally:
         core.close()
         device.shutdown()
+
+
+class FakeClock:
+    """The bridge clock, advanced by hand (s)."""
+
+    def __init__(self, t_s=100.0):
+        self.t_s = t_s
+
+    def __call__(self):
+        return self.t_s
+
+    def advance(self, dt_s):
+        self.t_s = round(self.t_s + dt_s, 9)
+
+
+def _flaky_core(clock, **kw):
+    made = []
+
+    def factory(config):
+        if factory.fail_open:
+            raise can.CanInitializationError('no such device')
+        made.append(FlakyBus(config.channel))
+        return made[-1]
+    factory.fail_open = False
+    kw.setdefault('reconnect_initial_s', 0.1)
+    kw.setdefault('reconnect_max_s', 2.0)
+    kw.setdefault('reconnect_reset_after_s', 10.0)
+    core = BridgeCore(BridgeConfig(interface='flaky', channel=unique_channel(),
+                                   phone_enabled=False, **kw), bus_factory=factory, clock=clock)
+    core.open()
+    return core, made, factory
+
+
+def _bus_off(core, made):
+    made[-1].injected.append(can.Message(arbitration_id=CAN_ERR_BUSOFF, is_error_frame=True,
+                                         data=bytes(8)))
+    core.poll()                      # stamped by the (fake) bridge clock
+    assert core.bus_state == 'recovering'
+
+
+def _time_to_reopen(core, clock, step_s=0.01, limit_s=60.0):
+    """Tick every step_s until the bus is open again; the time that took."""
+    t0 = clock.t_s
+    while core.bus_state != 'open':
+        clock.advance(step_s)
+        core.tick()
+        assert clock.t_s - t0 < limit_s, 'the bus never reopened'
+    return clock.t_s - t0
+
+
+def test_repeated_bus_off_keeps_the_backoff_growing_until_healthy_long_enough():
+    clock = FakeClock()
+    core, made, _ = _flaky_core(clock)
+    try:
+        # A bus that goes bus-off right after every reopen: 0.1, 0.2, 0.4, ... capped at 2 s,
+        # not a retry every 0.1 s forever.
+        delays = []
+        for _ in range(8):
+            _bus_off(core, made)
+            delays.append(_time_to_reopen(core, clock))
+            clock.advance(0.05)
+            core.tick()
+        assert delays == pytest.approx([0.1, 0.2, 0.4, 0.8, 1.6, 2.0, 2.0, 2.0], abs=0.011)
+        assert core.counters['bus_failures'] == 8 and core.counters['reopens'] == 8
+        assert core.reconnect_backoff_s == 2.0
+        # Healthy, but not for long enough (9 s < reconnect_reset_after_s): still capped.
+        for _ in range(180):
+            clock.advance(0.05)
+            core.tick()
+        _bus_off(core, made)
+        assert _time_to_reopen(core, clock) == pytest.approx(2.0, abs=0.011)
+        assert core.counters['backoff_resets'] == 0
+        # Healthy for 10 s since the reopen: back to 0.1 s, then doubling again.
+        for _ in range(201):
+            clock.advance(0.05)
+            core.tick()
+        assert core.reconnect_backoff_s == 0.1 and core.counters['backoff_resets'] == 1
+        health = {h.name: h for h in core.health()}
+        assert health['k11_hw: can bus'].values['reconnect_backoff_s'] == '0.100'
+        _bus_off(core, made)
+        assert _time_to_reopen(core, clock) == pytest.approx(0.1, abs=0.011)
+        _bus_off(core, made)
+        assert _time_to_reopen(core, clock) == pytest.approx(0.2, abs=0.011)
+        # The reset also holds without ticks in between (checked at the failure itself).
+        clock.advance(10.05)
+        _bus_off(core, made)
+        assert _time_to_reopen(core, clock) == pytest.approx(0.1, abs=0.011)
+    finally:
+        core.close()
+
+
+def test_failed_reopens_double_the_backoff_and_say_the_real_next_try(caplog):
+    clock = FakeClock()
+    core, made, factory = _flaky_core(clock, reconnect_max_s=1.0)
+    caplog.set_level(logging.INFO, logger='k11_hw.bridge')
+    try:
+        _bus_off(core, made)
+        factory.fail_open = True
+        attempts = []
+        while core.counters['reopen_attempts'] < 5:
+            n = core.counters['reopen_attempts']
+            clock.advance(0.01)
+            core.tick()
+            if core.counters['reopen_attempts'] > n:
+                attempts.append(clock.t_s)
+        gaps = np.diff([100.0] + attempts)
+        np.testing.assert_allclose(gaps, [0.1, 0.2, 0.4, 0.8, 1.0], atol=0.011)
+        first = [r.getMessage() for r in caplog.records if 'reopen failed' in r.getMessage()]
+        assert first and 'next try in 0.20 s' in first[0]      # the wait that follows
+        factory.fail_open = False
+        assert _time_to_reopen(core, clock) == pytest.approx(1.0, abs=0.011)
+    finally:
+        core.close()
+
+
+def test_bus_failure_log_lines_are_throttled(caplog):
+    clock = FakeClock()
+    core, made, _ = _flaky_core(clock, reconnect_max_s=1.0)
+    caplog.set_level(logging.INFO, logger='k11_hw.bridge')
+    period = BridgeCore.BUS_LOG_PERIOD_S
+    try:
+        failures = []
+        while clock.t_s < 100.0 + 2.5 * period:          # flapping for 25 s
+            failures.append(clock.t_s)
+            _bus_off(core, made)
+            _time_to_reopen(core, clock)
+        assert len(failures) > 20 and core.counters['bus_failures'] == len(failures)
+
+        def lines(text):
+            return [r for r in caplog.records if text in r.getMessage()]
+        failure_lines = lines('CAN bus failure')
+        reopen_lines = lines('CAN bus reopened')
+        # At most one line per period (the first at once), each later one with the count
+        # of the repeats it stands for; every failure is accounted for.
+        expected, last = [], None
+        for t in failures:
+            if last is None or t - last >= period:
+                expected.append(t)
+                last = t
+        assert len(failure_lines) == len(expected) == 3
+        assert all(r.levelno == logging.ERROR for r in failure_lines)
+        assert 'suppressed' not in failure_lines[0].getMessage()
+        suppressed = [int(re.search(r'\((\d+) similar line', r.getMessage()).group(1))
+                      for r in failure_lines[1:]]
+        assert sum(suppressed) + len(failure_lines) == len(failures) - \
+            sum(1 for t in failures if t > expected[-1])
+        assert 'failure #1' in failure_lines[0].getMessage()
+        assert len(reopen_lines) == 3 and all(r.levelno == logging.INFO for r in reopen_lines)
+        # Quiet for a period: the next failure is logged at once again.
+        clock.advance(period)
+        core.tick()
+        n = len(lines('CAN bus failure'))
+        _bus_off(core, made)
+        assert len(lines('CAN bus failure')) == n + 1
+    finally:
+        core.close()
+
+
+def test_reconnect_settings_are_checked():
+    with pytest.raises(ValueError, match='reconnect_reset_after_s'):
+        BridgeConfig.from_dict({'reconnect_reset_after_s': 0.0})
+    with pytest.raises(ValueError, match='reconnect_reset_after_s'):
+        BridgeConfig.from_dict({'reconnect_reset_after_s': math.inf})
+    with pytest.raises(ValueError, match='reconnect_max_s'):
+        BridgeConfig.from_dict({'reconnect_initial_s': 2.0, 'reconnect_max_s': 1.0})
+    assert BridgeConfig.from_dict({'reconnect_reset_after_s': 30}).reconnect_reset_after_s == 30.0
+    assert BridgeConfig().reconnect_reset_after_s == 10.0
 
 
 # ------------------------------------------------------------------ fault injection

@@ -1,37 +1,48 @@
 #!/usr/bin/env python3
-"""Benchmark: the reference mission through the node graph vs the same loop in one process.
+"""Benchmark: the mission through the node graph, against the same loop without ROS
+and against the messaging floor, in one run.
 
 Runs the first --sim-time simulated seconds of the reference mission (nominal
-scenario) twice:
+scenario; 0 = the whole mission, about 15 600 s simulated) as:
 
-1. in-process: k11_core Simulator + LocomotionController in one Python loop
-   (20 Hz sensors, the same plan), no ROS — "the simulator alone";
-2. through the graph: tools/run_mission.py (k11_sim lockstep + k11_lc + the
-   recorder, three processes, DDS on loopback).
+1. in-process: k11_core Simulator + LocomotionController in one Python loop,
+   no ROS (the baseline);
+2. graph 'reference': ``tools/run_mission.py`` with tools/graphs/reference.launch.yaml
+   (k11_sim sim_lc: simulator + controller in one process; the runner's
+   recorder; sync blocks of 1 s);
+3. graph 'standins': the same plus stand-in DX, PX and DM processes
+   (k11_lc/benchmarks/standin_node.py: they take the sensor batches, plan,
+   diagnosis, prognosis and progress and answer the sync point, no reasoning);
 
-and prints both real-time factors and their ratio. Use --sim-time 0 for the
-whole mission (about 4.3 h simulated).
+and, beside them, the messaging floor on this machine: the round trip of a
+Sensors -> WheelCommand pair and of a SyncBlock -> SyncAck pair between two
+rclpy processes (events executor), i.e. what a 20 Hz lockstep across processes
+and what one sync block cost at the least.
 
-    ./k11 exec python k11_lc/benchmarks/bench_graph.py --sim-time 1200
+Prints per configuration the wall time, the real-time factor, the ratio to the
+in-process baseline, and each process's CPU in microseconds per simulated 20 Hz
+step (from run_info.json).
+
+    ./k11 exec python k11_lc/benchmarks/bench_graph.py --sim-time 0
 """
 import argparse
+import json
 import os
-import re
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
 
-import numpy as np
-
-from k11_core.lc import LocomotionController, plan_from_mission
-from k11_core.mission import load_reference_mission, shortest_open_tour
-from k11_core.rover import RoverParameters, Simulator
-
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+STEP_S = 0.05
+FLOOR_ROUNDS = 2000
 
 
 def in_process(sim_time_s):
+    from k11_core.lc import LocomotionController, plan_from_mission
+    from k11_core.mission import load_reference_mission, shortest_open_tour
+    from k11_core.rover import RoverParameters, Simulator
     p = RoverParameters.default()
     mission = load_reference_mission()
     _, order = shortest_open_tour(mission)
@@ -43,39 +54,144 @@ def in_process(sim_time_s):
         command, status = lc.step(sim.sensors(), sim.t_s)
         if status.state == 'finished' or sim.eol_events:
             break
-        sim.step(command, 0.05)
+        sim.step(command, STEP_S)
     return sim.t_s, time.perf_counter() - start
 
 
-def through_graph(sim_time_s):
+def through_graph(sim_time_s, graph, domain_id):
     out = tempfile.mkdtemp(prefix='k11-bench-graph-')
-    cmd = [sys.executable, os.path.join(ROOT, 'tools', 'run_mission.py'), '--out', out,
-           '--quiet', '--domain-id', str(60 + os.getpid() % 30)]
+    run = os.path.join(out, 'run')
+    cmd = [sys.executable, os.path.join(ROOT, 'tools', 'run_mission.py'), '--out', run,
+           '--quiet', '--domain-id', str(domain_id),
+           '--graph', os.path.join(ROOT, 'tools', 'graphs', f'{graph}.launch.yaml')]
     if sim_time_s > 0:
         cmd += ['--max-sim-time', str(sim_time_s)]
     start = time.perf_counter()
     result = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - start
     if result.returncode != 0:
-        raise SystemExit(result.stdout + result.stderr)
-    simulated = float(re.search(r'sim time:\s+([\d.]+) s', result.stdout).group(1))
-    return simulated, wall
+        raise SystemExit(f'{graph}: exit {result.returncode}\n{result.stdout}{result.stderr}')
+    with open(os.path.join(run, 'run_info.json'), encoding='utf-8') as handle:
+        info = json.load(handle)
+    return info['sim_time_s'], wall, info
+
+
+# ------------------------------------------------------------------ messaging floor
+def echo_main(kind):
+    """Child process: answer every ping with a pong (Sensors->WheelCommand or block->ack)."""
+    import rclpy
+    from k11_conversions import topics
+    from k11_conversions.node_main import (make_executor, quiet_publisher, quiet_subscription,
+                                           spin_until_shutdown)
+    from k11_msgs.msg import Sensors, SyncAck, SyncBlock, WheelCommand
+    from rclpy.executors import ExternalShutdownException
+    rclpy.init()
+    node = rclpy.create_node('k11_bench_echo')
+    ping_type, pong_type = (Sensors, WheelCommand) if kind == 'sample' else (SyncBlock, SyncAck)
+    qos = topics.STREAM_QOS if kind == 'sample' else topics.SYNC_READER_QOS
+    pub = node.create_publisher(pong_type, '/k11_bench/pong', qos, event_callbacks=quiet_publisher())
+    reply = pong_type()
+
+    def on_ping(msg):
+        reply.header.stamp = msg.header.stamp
+        pub.publish(reply)
+    node.create_subscription(ping_type, '/k11_bench/ping', on_ping, qos,
+                             event_callbacks=quiet_subscription())
+    executor = make_executor()
+    executor.add_node(node)
+    try:
+        spin_until_shutdown(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        rclpy.try_shutdown()
+
+
+def messaging_floor(kind, domain_id):
+    """Median round trip (us) and this process's CPU per round trip (us)."""
+    import rclpy
+    from k11_conversions import topics
+    from k11_conversions.convert import seconds_to_time, sensors_to_msg
+    from k11_conversions.node_main import make_executor, quiet_publisher, quiet_subscription
+    from k11_core.rover import Simulator
+    from k11_msgs.msg import Sensors, SyncAck, SyncBlock, WheelCommand
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    child = subprocess.Popen([sys.executable, os.path.abspath(__file__), '--echo', kind], env=env)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        node = rclpy.create_node('k11_bench_ping', context=context)
+        ping_type, pong_type = (Sensors, WheelCommand) if kind == 'sample' else (SyncBlock, SyncAck)
+        qos = topics.STREAM_QOS if kind == 'sample' else topics.SYNC_READER_QOS
+        got = []
+        pub = node.create_publisher(ping_type, '/k11_bench/ping', qos,
+                                    event_callbacks=quiet_publisher())
+        node.create_subscription(pong_type, '/k11_bench/pong', got.append, qos,
+                                 event_callbacks=quiet_subscription())
+        executor = make_executor(context=context)
+        executor.add_node(node)
+        deadline = time.monotonic() + 30
+        while (pub.get_subscription_count() == 0 or node.count_publishers('/k11_bench/pong') == 0) \
+                and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        executor.spin_once(timeout_sec=0.5)
+        reading = Simulator(seed=1).sensors()
+        times = []
+        cpu0 = time.process_time()
+        for k in range(FLOOR_ROUNDS):
+            msg = sensors_to_msg(reading) if kind == 'sample' else SyncBlock(index=k)
+            msg.header.stamp = seconds_to_time(k * STEP_S)
+            n = len(got)
+            t0 = time.perf_counter()
+            pub.publish(msg)
+            while len(got) == n:
+                executor.spin_once(timeout_sec=1.0)
+            times.append(time.perf_counter() - t0)
+        cpu = time.process_time() - cpu0
+        executor.shutdown()
+        return statistics.median(times) * 1e6, cpu / FLOOR_ROUNDS * 1e6
+    finally:
+        rclpy.try_shutdown(context=context)
+        child.terminate()
+        child.wait(timeout=10)
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--sim-time', type=float, default=1200.0,
                     help='simulated seconds to run (0 = the whole mission)')
+    ap.add_argument('--graphs', default='reference,standins',
+                    help='comma-separated graph files of tools/graphs/ to run')
+    ap.add_argument('--echo', choices=('sample', 'block'), help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.echo:
+        return echo_main(args.echo)
+    domain = 60 + os.getpid() % 30
     t_in, wall_in = in_process(args.sim_time)
-    t_graph, wall_graph = through_graph(args.sim_time)
-    rtf_in, rtf_graph = t_in / wall_in, t_graph / wall_graph
-    print(f'in-process (Simulator + LocomotionController): {t_in:.0f} s simulated in '
-          f'{wall_in:.1f} s wall = {rtf_in:.0f}x real time')
-    print(f'through the graph (k11_sim + k11_lc + recorder): {t_graph:.0f} s simulated in '
-          f'{wall_graph:.1f} s wall (process start-up included) = {rtf_graph:.0f}x real time')
-    print(f'graph / in-process wall time per simulated second: {rtf_in / rtf_graph:.1f}x slower')
+    rtf_in = t_in / wall_in
+    print(f'in-process (Simulator + LocomotionController, no ROS): {t_in:.0f} s simulated in '
+          f'{wall_in:.1f} s wall = {rtf_in:.0f}x real time, '
+          f'{wall_in / (t_in / STEP_S) * 1e6:.0f} us per step')
+    for graph in args.graphs.split(','):
+        t_g, wall_g, info = through_graph(args.sim_time, graph, domain)
+        steps = t_g / STEP_S
+        print(f"graph '{graph}': {t_g:.0f} s simulated in {wall_g:.1f} s wall (start-up "
+              f'included) = {t_g / wall_g:.0f}x real time; {wall_g / wall_in:.2f}x the '
+              f'in-process wall time')
+        for label, cpu_s in info['cpu_s'].items():
+            if cpu_s is not None:
+                print(f'    {label:14s} CPU {cpu_s:7.1f} s = {cpu_s / steps * 1e6:6.1f} us per '
+                      f'20 Hz step')
+    for kind, what in (('sample', 'Sensors -> WheelCommand (a 20 Hz lockstep step)'),
+                       ('block', 'SyncBlock -> SyncAck (one sync block)')):
+        rtt_us, cpu_us = messaging_floor(kind, domain + 1)
+        steps = (args.sim_time if args.sim_time > 0 else 15600.0) / STEP_S
+        per = steps if kind == 'sample' else steps * STEP_S
+        print(f'messaging floor, {what}: median round trip {rtt_us:.0f} us, pinging process '
+              f'CPU {cpu_us:.0f} us per round trip; x{per:.0f} = {per * rtt_us * 1e-6:.1f} s '
+              f'for this run')
+    return 0
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -6,6 +6,11 @@ waypoint following, proportional or friction-robust control); the wheel command
 is published stamped with the sensor sample it answers (the simulator's
 lockstep mode waits for exactly that). Plans come from /k11/plan, the friction
 diagnosis from /k11/diagnosis. No estimation or control logic here.
+
+In the simulator's process (``k11_sim sim_lc``) the same node is handed each
+sample directly (``on_reading``) and returns the command, as rclcpp's
+intra-process delivery would; it then does not subscribe /k11/sensors, and
+publishes its streams only while someone subscribes to them.
 """
 import math
 
@@ -13,7 +18,7 @@ import numpy as np
 from k11_conversions import topics
 from k11_conversions.convert import msg_to_sensors, seconds_to_time, wheel_command_msg
 from k11_conversions.mirrors import odometry_msg
-from k11_conversions.node_main import run_node
+from k11_conversions.node_main import quiet_publisher, quiet_subscription, run_node
 from k11_conversions.params import (Param, declare_parameters,
                                     load_rover_parameters)
 from k11_core.lc import (FollowerParams, LocomotionController, PlanWaypoint,
@@ -48,8 +53,13 @@ _STATE = {'initialising': MissionProgress.STATE_IDLE, 'idle': MissionProgress.ST
 
 
 class LcNode(Node):
+    """``in_process``: driven by ``on_reading`` from the simulator's process instead
+    of /k11/sensors; ``counter``: a k11_core.sync.PublicationCounter that counts
+    what this node publishes (the simulator's sync bookkeeping)."""
 
-    def __init__(self):
+    INPUT_TOPICS = (topics.PLAN, topics.DIAGNOSIS)
+
+    def __init__(self, in_process: bool = False, counter=None):
         super().__init__('k11_lc')
         cfg = declare_parameters(self, PARAMETERS)
         self._cfg = cfg
@@ -63,20 +73,34 @@ class LcNode(Node):
         self._last_status = None
         self._last_progress_t = -math.inf
         self._odom_gate = PeriodicGate(cfg['odometry_period_s'])
+        self._in_process = in_process
+        self._counter = counter
+        self.received = {topic: 0 for topic in self.INPUT_TOPICS}
+        """Messages received per input topic (the simulator's sync point checks them)."""
+        self.input_listener = None
+        """Called after each plan / diagnosis message (the simulator's process sets it)."""
 
+        quiet = quiet_publisher()
         self._pub_cmd = self.create_publisher(WheelCommand, topics.WHEEL_CMD,
-                                              topics.COMMAND_QOS)
+                                              topics.COMMAND_QOS, event_callbacks=quiet)
         self._pub_state = self.create_publisher(VehicleState, topics.VEHICLE_STATE,
-                                                topics.STREAM_QOS)
+                                                topics.STREAM_QOS, event_callbacks=quiet)
         self._pub_odom = self.create_publisher(Odometry, topics.STD_ODOM_ESTIMATE,
-                                               topics.MIRROR_QOS)
+                                               topics.MIRROR_RELIABLE_QOS,
+                                               event_callbacks=quiet)
         self._pub_progress = self.create_publisher(MissionProgress, topics.MISSION_PROGRESS,
                                                    topics.LATCHED_QOS)
-        self.create_subscription(Sensors, topics.SENSORS, self._on_sensors, topics.STREAM_QOS)
-        self.create_subscription(WaypointList, topics.PLAN, self._on_plan, topics.LATCHED_QOS)
+        # In process, every stream is published only while someone listens
+        # (refresh_outputs, once per sync block); standalone, always.
+        self._wanted = {pub: True for pub in (self._pub_cmd, self._pub_state, self._pub_odom)}
+        latched_reader = topics.LATCHED_READER_QOS if in_process else topics.LATCHED_QOS
+        if not in_process:
+            self.create_subscription(Sensors, topics.SENSORS, self._on_sensors,
+                                     topics.STREAM_QOS, event_callbacks=quiet_subscription())
+            self.create_timer(max(cfg['stale_timeout_s'] / 2.0, 0.05), self._on_stale_timer)
+        self.create_subscription(WaypointList, topics.PLAN, self._on_plan, latched_reader)
         self.create_subscription(Diagnosis, topics.DIAGNOSIS, self._on_diagnosis,
-                                 topics.LATCHED_QOS)
-        self.create_timer(max(cfg['stale_timeout_s'] / 2.0, 0.05), self._on_stale_timer)
+                                 latched_reader)
         self.get_logger().info(f"k11_lc up: controller '{cfg['controller']}', arrival radius "
                                f"{cfg['arrival_radius_m']:g} m")
 
@@ -89,7 +113,50 @@ class LcNode(Node):
         command, status = self.lc.step(reading, max(self._now_s(), reading.stamp_s))
         self._publish(command, status, reading.stamp_s)
 
+    def on_reading(self, reading) -> np.ndarray:
+        """One sensor sample handed over in process; returns the wheel command (rad/s).
+
+        Time is the sample's stamp: in process the simulator is the clock.
+        """
+        command, status = self.lc.step(reading, reading.stamp_s)
+        self._publish(command, status, reading.stamp_s)
+        return command
+
+    def refresh_outputs(self) -> None:
+        """Publish each stream only while it has a subscriber (checked per block)."""
+        for pub in self._wanted:
+            self._wanted[pub] = pub.get_subscription_count() > 0
+
+    def publisher_of(self, topic: str):
+        """This node's publisher of ``topic``, or None."""
+        for pub in (*self._wanted, self._pub_progress):
+            if pub.topic_name == topic:
+                return pub
+        return None
+
+    def _count_input(self, topic: str) -> None:
+        self.received[topic] += 1
+        if self.input_listener is not None:
+            self.input_listener()
+
+    def _send(self, publisher, msg) -> None:
+        publisher.publish(msg)
+        if self._counter is not None:
+            self._counter.add(publisher.topic_name)
+
     def _on_plan(self, msg: WaypointList):
+        try:
+            self._apply_plan(msg)
+        finally:
+            self._count_input(topics.PLAN)
+
+    def _on_diagnosis(self, msg: Diagnosis):
+        try:
+            self._apply_diagnosis(msg)
+        finally:
+            self._count_input(topics.DIAGNOSIS)
+
+    def _apply_plan(self, msg: WaypointList):
         if not msg.ordered:
             self.get_logger().warning('ignoring an unordered WaypointList on the plan topic')
             return
@@ -109,7 +176,7 @@ class LcNode(Node):
         self.get_logger().info(f"plan {msg.plan_id} from '{msg.planner}': "
                                f"{[w.id for w in msg.waypoints]}")
 
-    def _on_diagnosis(self, msg: Diagnosis):
+    def _apply_diagnosis(self, msg: Diagnosis):
         if self._cfg['diagnoser'] and msg.diagnoser != self._cfg['diagnoser']:
             return
         identified = ([(c.fault_id, c.magnitude) for c in msg.candidates]
@@ -136,10 +203,12 @@ class LcNode(Node):
 
     # -- outputs --------------------------------------------------------------
     def _publish(self, command: np.ndarray, status, stamp_s: float):
-        self._pub_cmd.publish(wheel_command_msg(command, stamp_s,
-                                                f'k11_lc/{status.controller}'))
+        wanted = self._wanted
+        if wanted[self._pub_cmd]:
+            self._send(self._pub_cmd, wheel_command_msg(command, stamp_s,
+                                                        f'k11_lc/{status.controller}'))
         pose = status.pose
-        if pose is not None:
+        if pose is not None and wanted[self._pub_state]:
             stamp = seconds_to_time(stamp_s)
             state = VehicleState(x_m=pose.x_m, y_m=pose.y_m, theta_rad=pose.theta_rad,
                                  v_m_s=pose.v_m_s, omega_rad_s=pose.omega_rad_s,
@@ -147,11 +216,11 @@ class LcNode(Node):
             state.header.stamp = stamp
             state.header.frame_id = 'map'
             state.covariance = np.asarray(pose.covariance, dtype=float).reshape(25)
-            self._pub_state.publish(state)
+            self._send(self._pub_state, state)
         # On the period's grid (t = k * period), so recorders can join it with
         # ground truth published on the same grid.
-        if pose is not None and self._odom_gate.due(stamp_s):
-            self._pub_odom.publish(odometry_msg(stamp_s, pose.x_m, pose.y_m, pose.theta_rad,
+        if pose is not None and self._odom_gate.due(stamp_s) and wanted[self._pub_odom]:
+            self._send(self._pub_odom, odometry_msg(stamp_s, pose.x_m, pose.y_m, pose.theta_rad,
                                                 pose.v_m_s, pose.omega_rad_s))
         changed = (self._last_status is None or status.events
                    or status.state != self._last_status.state)
@@ -175,7 +244,7 @@ class LcNode(Node):
         msg.distance_travelled_m = float(progress.distance_travelled_m)
         msg.distance_to_waypoint_m = float(status.distance_to_target_m)
         msg.message = status.message or status.state
-        self._pub_progress.publish(msg)
+        self._send(self._pub_progress, msg)
         self._last_progress_t = stamp_s
         for event in status.events:
             self.get_logger().info(f'reached waypoint {event.waypoint_id} at '

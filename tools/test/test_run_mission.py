@@ -36,7 +36,8 @@ def test_short_mission_leaves_a_complete_run_folder(tmp_path, ros_domain_id):
     # The controller's estimate is joined to every truth row by stamp (after start-up).
     joined = np.isfinite(record.column('est_x_m'))[10:]
     assert joined.all(), f'{(~joined).sum()} rows without an estimate'
-    assert (out / 'logs' / 'k11_sim.log').exists() and (out / 'logs' / 'k11_lc.log').exists()
+    assert (out / 'logs' / 'sim_lc.log').exists()
+    assert (out / 'run_info.json').exists() and (out / 'graph.launch.yaml').exists()
 
 
 def test_unknown_scenario_is_refused_with_the_known_ones(ros_domain_id):

@@ -84,3 +84,67 @@ def truth_to_msg(truth, injections=()) -> GroundTruth:
         msg.eol_events.append(EolEvent(event=event.name, time_s=float(event.t_s),
                                        detail=event.detail))
     return msg
+
+
+_BATCH_FIELDS = tuple(SCALAR_FIELDS) + tuple(ARRAY_FIELDS)
+
+
+def sensors_batch_msg(readings, commands=None, frame_id: str = 'base_link'):
+    """k11_msgs/SensorsBatch of consecutive SensorReadings (see SensorsBatch.msg).
+
+    ``commands``: the wheel command (4 rad/s) that answered each reading, or
+    None (NaN). Built with one numpy copy per field, so a block costs about as
+    much as one Sensors message.
+    """
+    from k11_msgs.msg import SensorsBatch
+    n = len(readings)
+    msg = SensorsBatch()
+    msg.header.frame_id = frame_id
+    msg.count = n
+    if n == 0:
+        return msg
+    msg.header.stamp = seconds_to_time(readings[-1].stamp_s)
+    msg.stamp_s = np.fromiter((r.stamp_s for r in readings), dtype=float, count=n)
+    for name in SCALAR_FIELDS:
+        setattr(msg, name, np.fromiter((getattr(r, name) for r in readings), dtype=float,
+                                       count=n))
+    for name, width in ARRAY_FIELDS.items():
+        setattr(msg, name, np.concatenate([np.asarray(getattr(r, name), dtype=float)
+                                           for r in readings]))
+    if commands is None:
+        msg.wheel_cmd_rad_s = np.full(4 * n, np.nan)
+    else:
+        msg.wheel_cmd_rad_s = np.concatenate([np.asarray(c, dtype=float).reshape(4)
+                                              for c in commands])
+    return msg
+
+
+def batch_msg_to_readings(msg):
+    """SensorsBatch -> (list of SensorReading, n x 4 array of wheel commands).
+
+    Raises ValueError naming the field when an array's length does not match
+    ``count`` (a malformed batch is refused whole, never half-read).
+    """
+    n = int(msg.count)
+    stamps = np.asarray(msg.stamp_s, dtype=float)
+    arrays = {}
+    for name in _BATCH_FIELDS:
+        width = ARRAY_FIELDS.get(name, 1)
+        values = np.asarray(getattr(msg, name), dtype=float)
+        if values.size != n * width:
+            raise ValueError(f'SensorsBatch.{name}: {values.size} values for count {n} '
+                             f'(expected {n * width})')
+        arrays[name] = values.reshape(n, width) if name in ARRAY_FIELDS else values
+    commands = np.asarray(msg.wheel_cmd_rad_s, dtype=float)
+    if stamps.size != n or commands.size != 4 * n:
+        raise ValueError(f'SensorsBatch: stamp_s has {stamps.size}, wheel_cmd_rad_s '
+                         f'{commands.size} values for count {n}')
+    readings = []
+    for k in range(n):
+        reading = SensorReading(stamp_s=float(stamps[k]))
+        for name in SCALAR_FIELDS:
+            setattr(reading, name, float(arrays[name][k]))
+        for name in ARRAY_FIELDS:
+            setattr(reading, name, arrays[name][k].copy())
+        readings.append(reading)
+    return readings, commands.reshape(n, 4)

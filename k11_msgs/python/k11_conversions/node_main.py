@@ -1,25 +1,90 @@
-"""The Jazzy main() idiom, once for every K11 node."""
+"""The Jazzy main() idiom, once for every K11 node, and the executor they share.
+
+Why not ``rclpy.spin(node)``: measured on this rclpy (7.1.6 wheel), the
+single-threaded executor rebuilds its wait set on every spin (about 0.3 ms per
+wake-up for a node with a dozen endpoints), and ``EventsExecutor.spin()``
+without a timeout busy-loops at ~100 % CPU and ignores SIGTERM. The events
+executor driven by ``spin_once(timeout_sec=...)`` delivers every callback at a
+third to half the CPU and idles at <1 %.
+"""
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from .params import ParameterError
 
+SPIN_TIMEOUT_S = 1.0
 
-def run_node(node_class, logger_name: str, args=None) -> None:
-    """Init, construct, spin until Ctrl-C (KeyboardInterrupt) or SIGTERM
-    (ExternalShutdownException), clean up. A node that cannot start because of
-    a parameter logs which one and exits with code 2."""
-    rclpy.init(args=args)
-    node = None
+
+def make_executor(context=None):
+    """rclpy's EventsExecutor where this rclpy has it, else the single-threaded one."""
     try:
-        node = node_class()
-        rclpy.spin(node)
+        from rclpy.experimental import EventsExecutor
+    except ImportError:  # an rclpy without the experimental executor
+        return SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
+def spin_until_shutdown(executor, context=None, done=None):
+    """spin_once with a timeout until shutdown (or ``done()``): never ``spin()``."""
+    ok = (lambda: rclpy.ok(context=context)) if context is not None else rclpy.ok
+    while ok() and not (done is not None and done()):
+        try:
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+        except RuntimeError:
+            # This rclpy's events executor can raise from its C++ side when the
+            # context is shut down (SIGINT/SIGTERM) mid-dispatch; that is the
+            # end of spinning, not an error. Anything else is.
+            if ok():
+                raise
+            break
+
+
+def quiet_publisher():
+    """Event callbacks for a busy publisher: none (the defaults add one waitable each)."""
+    return PublisherEventCallbacks(use_default_callbacks=False)
+
+
+def quiet_subscription():
+    """Event callbacks for a busy subscription: none."""
+    return SubscriptionEventCallbacks(use_default_callbacks=False)
+
+
+def run_nodes(node_factories, logger_name: str, args=None) -> None:
+    """Init, construct every node (factories called in order, each may take the
+    nodes built before it), spin them on one events executor until Ctrl-C
+    (KeyboardInterrupt) or SIGTERM (ExternalShutdownException), clean up.
+
+    A node that cannot start because of a parameter logs which one and the
+    process exits with code 2.
+    """
+    rclpy.init(args=args)
+    nodes = []
+    executor = None
+    try:
+        for factory in node_factories:
+            nodes.append(factory(*nodes))
+        executor = make_executor()
+        for node in nodes:
+            executor.add_node(node)
+        spin_until_shutdown(executor)
     except ParameterError as exc:
         rclpy.logging.get_logger(logger_name).fatal(f'cannot start: {exc}')
         raise SystemExit(2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
+        for node in reversed(nodes):
+            close = getattr(node, 'close', None)
+            if close is not None:
+                close()
+        if executor is not None:
+            executor.shutdown()
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def run_node(node_class, logger_name: str, args=None) -> None:
+    """run_nodes for a single node class."""
+    run_nodes([node_class], logger_name, args)

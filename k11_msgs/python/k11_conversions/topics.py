@@ -4,6 +4,7 @@ from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile,
 
 NS = '/k11'
 SENSORS = f'{NS}/sensors'
+SENSORS_BATCH = f'{NS}/sensors_batch'
 WHEEL_CMD = f'{NS}/wheel_cmd'
 GROUND_TRUTH = f'{NS}/ground_truth'
 VEHICLE_STATE = f'{NS}/vehicle_state'
@@ -14,6 +15,8 @@ PROGNOSIS = f'{NS}/prognosis'
 MISSION_PROGRESS = f'{NS}/mission_progress'
 INJECT_FAULT = f'{NS}/inject_fault'
 CLEAR_FAULTS = f'{NS}/clear_faults'
+SYNC_BLOCK = f'{NS}/sync/block'
+SYNC_ACK = f'{NS}/sync/ack'
 
 # Standard-message mirrors for ecosystem tools (PlotJuggler, Foxglove).
 STD_BATTERY = (f'{NS}/std/battery_a', f'{NS}/std/battery_b')
@@ -42,7 +45,31 @@ LATCHED_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,
 MIRROR_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=10,
                         reliability=QoSReliabilityPolicy.BEST_EFFORT,
                         durability=QoSDurabilityPolicy.VOLATILE)
+# Decimated mirrors a recorder must not miss (the estimate's odometry at 1 Hz):
+# reliable writers, which best-effort readers (tools) still match.
+MIRROR_RELIABLE_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=10,
+                                 reliability=QoSReliabilityPolicy.RELIABLE,
+                                 durability=QoSDurabilityPolicy.VOLATILE)
 # /clock: reliable so a lockstep run never loses a tick; the rclpy time source
 # subscribes best effort and matches.
 CLOCK_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=10,
                        reliability=QoSReliabilityPolicy.RELIABLE)
+# Readers of latched topics inside a synced run: the writer keeps its last
+# one for late joiners, but a reader must not lose one while it is busy (the
+# sync point counts every message), so it keeps more history.
+LATCHED_READER_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=100,
+                                reliability=QoSReliabilityPolicy.RELIABLE,
+                                durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+# Sync point: blocks are latched (a participant that starts late gets the
+# current one); each participant's last ack is latched too, so an ack sent
+# before the simulator matched still arrives. Deep readers, as above.
+SYNC_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=QoSReliabilityPolicy.RELIABLE,
+                      durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+SYNC_READER_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=100,
+                             reliability=QoSReliabilityPolicy.RELIABLE,
+                             durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+# Batched sensors: one message per block (1 s); keep a few blocks.
+BATCH_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=10,
+                       reliability=QoSReliabilityPolicy.RELIABLE,
+                       durability=QoSDurabilityPolicy.VOLATILE)

@@ -7,8 +7,12 @@ and loads it (``.npz``) so runs can be compared later without ROS.
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
+import os
+import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -51,16 +55,43 @@ class RunRecord:
     """(fault id, magnitude, onset s) injected."""
     end_reason: str = ''
     wall_time_s: float = math.nan
+    """Wall time of the run, s: shown in summaries, never saved in the record
+    (a record is a function of seed and scenario; see ``save``)."""
 
     def column(self, name: str) -> np.ndarray:
         return self.samples[:, COLUMN[name]]
 
     # -- persistence ----------------------------------------------------------
     def save(self, path: str) -> None:
+        """Write the record as ``.npz``, reproducibly and atomically.
+
+        The same record gives the same bytes (fixed zip timestamps, sorted
+        metadata, no wall time), so two runs of one seed and scenario can be
+        compared with ``cmp``. The file appears complete or not at all: it is
+        written beside ``path`` and renamed into place; on an error (disk full)
+        nothing is left behind and the OSError propagates.
+        """
         meta = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-                if f.name != 'samples'}
-        np.savez_compressed(path, samples=self.samples, columns=np.array(SAMPLE_COLUMNS),
-                            meta=json.dumps(meta))
+                if f.name not in ('samples', 'wall_time_s')}
+        arrays = {'samples': np.ascontiguousarray(self.samples, dtype=float),
+                  'columns': np.array(SAMPLE_COLUMNS),
+                  'meta': np.array(json.dumps(meta, sort_keys=True))}
+        directory = os.path.dirname(os.path.abspath(path))
+        fd, tmp = tempfile.mkstemp(prefix='.run-', suffix='.npz.tmp', dir=directory)
+        try:
+            with os.fdopen(fd, 'wb') as raw, \
+                    zipfile.ZipFile(raw, 'w', compression=zipfile.ZIP_DEFLATED) as archive:
+                for name, array in arrays.items():
+                    info = zipfile.ZipInfo(f'{name}.npy', date_time=(1980, 1, 1, 0, 0, 0))
+                    info.compress_type = zipfile.ZIP_DEFLATED
+                    buffer = io.BytesIO()
+                    np.lib.format.write_array(buffer, array, allow_pickle=False)
+                    archive.writestr(info, buffer.getvalue())
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
 
     @classmethod
     def load(cls, path: str) -> 'RunRecord':

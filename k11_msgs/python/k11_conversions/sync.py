@@ -1,0 +1,116 @@
+"""Node-side glue of the sync point (protocol and bookkeeping: k11_core.sync).
+
+``SyncParticipant`` makes any node a participant: it counts what the node
+receives and publishes, waits for each SyncBlock's counts, calls the node's
+block handler, and answers with a SyncAck. A third-party node in another
+language implements the same few rules (k11_msgs/SyncBlock.msg, SyncAck.msg,
+and the topic map).
+"""
+import time
+from typing import Callable, Iterable, Optional
+
+from k11_core.sync import ParticipantGate, PublicationCounter
+from k11_msgs.msg import SyncAck, SyncBlock
+from rclpy.clock import Clock, ClockType
+
+from . import topics
+from .convert import seconds_to_time, time_to_seconds
+from .node_main import quiet_publisher, quiet_subscription
+
+RETRY_PERIOD_S = 0.02
+"""Wall time between re-checks of a pending block's readiness (matching, counts)."""
+
+
+def counts_fields(counts):
+    """(topics, counts) lists for a SyncBlock / SyncAck, in a stable order."""
+    names = sorted(counts)
+    return names, [int(counts[t]) for t in names]
+
+
+class SyncParticipant:
+    """Membership of the sync point for one node.
+
+    ``name``: the participant name the simulator's ``sync_participants`` lists.
+    ``input_topics``: the topics whose messages this node counts (call
+    ``received(topic)`` in each of their callbacks). ``on_block(index, end_s)``
+    handles block ``index`` (every counted input is in by then) and publishes
+    through ``publish``; it may return False to hold the ack (e.g. to end the
+    run without acknowledging). ``ready()`` gates block 0 (say, until the
+    node's inputs are matched). ``warn_after_s``: wall time after which a
+    pending block that still lacks messages is logged, naming the topics.
+    """
+
+    def __init__(self, node, name: str, input_topics: Iterable[str],
+                 on_block: Callable[[int, float], Optional[bool]],
+                 ready: Callable[[], bool] = lambda: True, warn_after_s: float = 10.0):
+        self.node = node
+        self.name = name
+        self.input_topics = tuple(input_topics)
+        self.gate = ParticipantGate(self.input_topics)
+        self.counter = PublicationCounter()
+        self._on_block = on_block
+        self._ready = ready
+        self._warn_after_s = warn_after_s
+        self._pending_since = None
+        self._warned_at = None
+        self.period_s = None
+        self.last_block_participants = ()
+        self._pub_ack = node.create_publisher(SyncAck, topics.SYNC_ACK, topics.SYNC_QOS,
+                                              event_callbacks=quiet_publisher())
+        node.create_subscription(SyncBlock, topics.SYNC_BLOCK, self._on_sync_block,
+                                 topics.SYNC_READER_QOS, event_callbacks=quiet_subscription())
+        self._timer = node.create_timer(RETRY_PERIOD_S, self._try,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    # -- the node calls these --------------------------------------------------
+    def received(self, topic: str) -> None:
+        self.gate.on_message(topic)
+        if self.gate.pending_index is not None:
+            self._try()
+
+    def publish(self, publisher, msg, topic: Optional[str] = None) -> None:
+        publisher.publish(msg)
+        self.counter.add(topic or publisher.topic_name)
+
+    # -- protocol --------------------------------------------------------------
+    def _on_sync_block(self, msg: SyncBlock) -> None:
+        totals = dict(zip(msg.topics, (int(n) for n in msg.published_counts)))
+        self.period_s = msg.period_s
+        self.last_block_participants = tuple(msg.participants)
+        if self.gate.on_block(int(msg.index), time_to_seconds(msg.header.stamp), totals):
+            self._pending_since = time.monotonic()
+            self._warned_at = None
+            self._try()
+
+    def _try(self) -> None:
+        gate = self.gate
+        if gate.pending_index is None:
+            return
+        if not gate.ready() or (gate.pending_index == 0 and not self._ready()):
+            now = time.monotonic()
+            since = self._warned_at or self._pending_since or now
+            if now - since >= self._warn_after_s:
+                self._warned_at = now
+                lacking = gate.lacking()
+                what = (', '.join(f'{t}: {have} of {need}' for t, (have, need) in lacking.items())
+                        or 'inputs not matched yet')
+                self.node.get_logger().warning(
+                    f'sync block {gate.pending_index}: still waiting ({what})')
+            return
+        index, end_s = gate.take()
+        if self._on_block(index, end_s) is False:
+            return
+        self.ack(index, end_s)
+
+    def ack(self, index: int, end_s: float) -> None:
+        msg = SyncAck(participant=self.name, index=int(index))
+        msg.header.stamp = seconds_to_time(end_s)
+        msg.topics, msg.published_counts = counts_fields(self.counter.counts())
+        msg.input_topics = list(self.input_topics)
+        try:
+            self._pub_ack.publish(msg)
+        except Exception:
+            # A block that arrives while the process shuts down (SIGINT, SIGTERM)
+            # is not acknowledged; anything else is an error.
+            if self.node.context.ok():
+                raise

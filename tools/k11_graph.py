@@ -1,0 +1,762 @@
+"""A run's node graph as data, in (a subset of) ROS 2's YAML launch format.
+
+The same file starts on a system ROS 2 Jazzy with ``ros2 launch FILE`` and, here
+(ROS from PyPI wheels, no ``launch`` package), through the mission runner,
+which reads it with :func:`load_graph` and starts each process itself
+(:func:`command_line`). No ROS import: plain Python, testable anywhere.
+
+The subset (anything else is a :class:`GraphError`)::
+
+    launch:
+    - arg: {name: scenario_file, default: "", description: "..."}
+    - node:
+        pkg: k11_sim
+        exec: sim_node
+        name: k11_sim                 # optional: -r __node:=k11_sim
+        namespace: /                  # optional: -r __ns:=/
+        output: screen                # optional, accepted and ignored
+        args: "--foo bar"             # optional: argv before --ros-args (split like a shell)
+        ros_args: "--log-level debug" # optional: after our --ros-args part
+        param:
+        - {name: scenario_file, value: "$(var scenario_file)"}
+        - {name: sync_participants, value: [k11_recorder, k11_dx]}
+        - {from: "$(find-pkg-share k11_sim)/config/sim.yaml"}   # a params file
+        remap:
+        - {from: /k11/diagnosis, to: /k11/diagnosis_raw}
+        env:
+        - {name: FOO, value: bar}
+    - executable:
+        cmd: "python3 /path/to/my_dx.py --x 1"
+        name: my_dx                   # optional: the label
+        env: [...]                    # optional
+        output: screen                # optional, accepted and ignored
+
+Substitutions in string values: ``$(var NAME)``, ``$(env NAME)``,
+``$(env NAME DEFAULT)``, ``$(find-pkg-share PKG)``; they nest
+(``$(find-pkg-share $(var pkg))``) and take single-quoted arguments
+(``$(env X 'a b')``). Values substituted into ``cmd``/``args``/``ros_args`` are
+never split into several words (as launch does it).
+
+Two rules the runner adds so that both starters mean the same thing:
+
+* every ``{name, value}`` param of a node comes before its ``{from: FILE}``
+  params: the runner's command line puts every ``-p`` before every
+  ``--params-file`` (later wins in rcl), ros2 launch applies them in the
+  listed order; with this order both agree.
+* ``arg`` and ``env`` values are strings (launch's own type rule).
+
+Where ros2 launch still differs from :func:`command_line` (write graphs so that
+it does not matter):
+
+* launch_ros puts ``ros_args`` right after the first ``--ros-args``, *before*
+  the node name, params and remaps; here they come last. A ``-p`` in
+  ``ros_args`` that a params file also sets wins here and loses under ros2
+  launch (rcl: the later of two same-node values wins).
+* launch_ros YAML-evaluates string param values after substitution (``"1"``
+  becomes an int, ``"true"`` a bool); here a string stays a string (quoted on
+  the command line when YAML would read it as something else).
+
+Every problem is a :class:`GraphError` with a one-line message naming the file,
+the entry (``launch[INDEX]`` with its tag and name) and the problem.
+"""
+import os
+import re
+import shlex
+import shutil
+from dataclasses import dataclass, field, replace
+import json
+import math
+
+import yaml
+
+WORKSPACE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+INSTALL_DIR = os.path.join(WORKSPACE, 'install')
+
+__all__ = ['GraphError', 'Graph', 'ProcessSpec', 'load_graph', 'parse_graph', 'command_line',
+           'format_param_value', 'process_env', 'check_executables', 'replace_role', 'to_yaml',
+           'find_pkg_share_in', 'INSTALL_DIR', 'WORKSPACE']
+
+
+class GraphError(ValueError):
+    """A graph file that is not in the supported launch subset (one-line message)."""
+
+
+@dataclass(frozen=True)
+class ProcessSpec:
+    """One process of the graph: a ROS node of an installed package, or a command line.
+
+    ``parameters`` are ``(name, value)`` pairs (value: str, bool, int, float or a
+    tuple of one of those), ``remaps`` ``(from, to)`` pairs, ``env`` ``(name, value)``
+    pairs. ``cmd`` is set for ``kind == 'executable'`` only.
+    """
+    label: str
+    kind: str  # 'node' | 'executable'
+    package: str = None
+    executable: str = None
+    node_name: str = None
+    namespace: str = None
+    parameters: tuple = ()
+    param_files: tuple = ()
+    remaps: tuple = ()
+    extra_args: tuple = ()
+    ros_args: tuple = ()
+    env: tuple = ()
+    cmd: tuple = ()
+
+
+@dataclass(frozen=True)
+class Graph:
+    """A loaded graph: its file (not part of equality), resolved args, processes in order."""
+    path: str = field(compare=False)
+    args: dict
+    processes: tuple
+
+    @property
+    def labels(self):
+        return tuple(p.label for p in self.processes)
+
+    def process(self, label):
+        for p in self.processes:
+            if p.label == label:
+                return p
+        raise KeyError(f'no process labelled {label!r} in {self.path} (labels: '
+                       f'{", ".join(self.labels) or "none"})')
+
+
+# ----------------------------------------------------------------------------
+# Loading
+# ----------------------------------------------------------------------------
+
+_TAGS = {
+    'arg': (('name',), ('default', 'description')),
+    'node': (('pkg', 'exec'),
+             ('name', 'namespace', 'output', 'args', 'ros_args', 'param', 'remap', 'env')),
+    'executable': (('cmd',), ('name', 'env', 'output')),
+}
+_NAME_RE = re.compile(r'[A-Za-z][A-Za-z0-9_-]*')
+_ARG_NAME_RE = re.compile(r'[A-Za-z_][A-Za-z0-9_.-]*')
+_SUBSTITUTIONS = ('var', 'env', 'find-pkg-share')
+
+
+def find_pkg_share_in(install_dir):
+    """A find-pkg-share for an isolated colcon install space: ``<install>/<PKG>/share/<PKG>``."""
+    def find_pkg_share(package):
+        return os.path.join(install_dir, package, 'share', package)
+    return find_pkg_share
+
+
+def load_graph(path, arg_values=None, find_pkg_share=None, environ=None):
+    """Read a graph file (see the module doc); ``arg_values`` override ``arg`` defaults."""
+    try:
+        with open(path, encoding='utf-8') as handle:
+            text = handle.read()
+    except OSError as exc:
+        raise GraphError(f'{path}: cannot read the graph file: {exc.strerror or exc}') from None
+    return parse_graph(text, path, arg_values, find_pkg_share, environ)
+
+
+def parse_graph(text, path='<string>', arg_values=None, find_pkg_share=None, environ=None):
+    """Parse graph text. ``find_pkg_share(pkg) -> str`` resolves ``$(find-pkg-share PKG)``
+    (default: this workspace's ``install/PKG/share/PKG``); ``environ`` serves ``$(env ...)``
+    (default ``os.environ``)."""
+    return _Parser(path, arg_values, find_pkg_share, environ).parse(text)
+
+
+class _SubstitutionError(Exception):
+    pass
+
+
+def _type_name(value):
+    return 'null' if value is None else type(value).__name__
+
+
+class _Parser:
+    def __init__(self, path, arg_values, find_pkg_share, environ):
+        self.path = path
+        self.find_pkg_share = find_pkg_share or find_pkg_share_in(INSTALL_DIR)
+        self.environ = os.environ if environ is None else environ
+        # Caller-given values are launch configurations from the start (as on the
+        # ros2 launch command line): usable even where no arg declares them.
+        self.vars = {str(k): _arg_string(v) for k, v in (arg_values or {}).items()}
+        self.where = ''
+
+    # -- errors --------------------------------------------------------------
+    def fail(self, problem):
+        where = f'{self.where}: ' if self.where else ''
+        message = f'{self.path}: {where}{problem}'
+        raise GraphError(' '.join(message.split('\n')))
+
+    # -- the document --------------------------------------------------------
+    def parse(self, text):
+        try:
+            doc = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, 'problem_mark', None)
+            at = f' at line {mark.line + 1} column {mark.column + 1}' if mark else ''
+            problem = getattr(exc, 'problem', None) or str(exc)
+            self.fail(f'bad YAML{at}: {" ".join(str(problem).split())}')
+        if not isinstance(doc, dict) or list(doc) != ['launch']:
+            keys = ', '.join(map(str, doc)) if isinstance(doc, dict) else _type_name(doc)
+            self.fail(f"a launch file is a mapping with the one key 'launch' (got {keys})")
+        entries = doc['launch']
+        if not isinstance(entries, list):
+            self.fail(f"'launch' must be a list of entries, got {_type_name(entries)}")
+        args, processes, labels = {}, [], {}
+        for index, entry in enumerate(entries):
+            self.where = f'launch[{index}]'
+            tag, body = self.entry_tag(entry)
+            self.check_keys(tag, body)
+            if tag == 'arg':
+                name, value = self.arg(body)
+                if name in args:
+                    self.fail(f'arg {name!r} is declared twice')
+                args[name] = value
+                continue
+            spec = self.node(body) if tag == 'node' else self.executable(body)
+            if spec.label in labels:
+                self.fail(f'label {spec.label!r} is already used by {labels[spec.label]}; '
+                          f'labels (node name, else exec or cmd basename) must be unique: '
+                          f"give one a 'name'")
+            labels[spec.label] = self.where
+            processes.append(spec)
+        return Graph(path=self.path, args=args, processes=tuple(processes))
+
+    def entry_tag(self, entry):
+        if not isinstance(entry, dict) or len(entry) != 1:
+            got = (f'keys {", ".join(map(str, entry))}' if isinstance(entry, dict)
+                   else _type_name(entry))
+            self.fail(f'an entry is a mapping with one tag (arg, node, executable), got {got}')
+        (tag, body), = entry.items()
+        if tag == 'include':
+            self.fail("'include' is outside the K11 graph subset (arg, node, executable): "
+                      'put the included entries into this file')
+        if tag not in _TAGS:
+            self.fail(f"unknown tag {tag!r} (the K11 graph subset has arg, node, executable)")
+        self.where += f' ({tag} {_entry_name(tag, body)!r})'
+        if not isinstance(body, dict):
+            required = ' and '.join(_TAGS[tag][0])
+            self.fail(f'{tag} needs a mapping with {required}, got {_type_name(body)}')
+        return tag, body
+
+    def check_keys(self, tag, body):
+        required, optional = _TAGS[tag]
+        for key in body:
+            if key not in required and key not in optional:
+                self.fail(f'unknown key {key!r} (a {tag} has {", ".join(required + optional)})')
+        for key in required:
+            if key not in body:
+                self.fail(f'missing required key {key!r}')
+
+    # -- values --------------------------------------------------------------
+    def string(self, body, key, what=None, substitute=True, allow_empty=False):
+        value = body[key]
+        what = what or repr(key)
+        if not isinstance(value, str):
+            self.fail(f'{what} must be a string, got {_type_name(value)} {value!r} (quote it)')
+        if substitute:
+            value = self.expand(value, what)
+        if not value and not allow_empty:
+            self.fail(f'{what} is empty')
+        return value
+
+    def expand(self, text, what):
+        """Resolve the substitutions of one string value."""
+        try:
+            return ''.join(value for _, value in self.fragments(text))
+        except _SubstitutionError as exc:
+            self.fail(f'{what}: {exc}')
+
+    def words(self, text, what):
+        """Split a command-line string like a shell; substituted values stay one word."""
+        try:
+            fragments = self.fragments(text)
+        except _SubstitutionError as exc:
+            self.fail(f'{what}: {exc}')
+        values = []
+        template = ''
+        for is_sub, value in fragments:
+            if is_sub:
+                template += f'\x00{len(values)}\x00'
+                values.append(value)
+            else:
+                template += value
+        try:
+            words = shlex.split(template)
+        except ValueError as exc:
+            self.fail(f'{what}: cannot split {text!r} like a shell: {exc}')
+        return tuple(re.sub('\x00([0-9]+)\x00', lambda m: values[int(m.group(1))], w)
+                     for w in words)
+
+    def fragments(self, text):
+        """[(is_substitution, text)] of a template string."""
+        out, i = [], 0
+        while i < len(text):
+            j = text.find('$(', i)
+            if j < 0:
+                out.append((False, text[i:]))
+                break
+            if j > i:
+                out.append((False, text[i:j]))
+            value, i = self.substitution(text, j + 2)
+            out.append((True, value))
+        return out
+
+    def substitution(self, text, i):
+        """Parse and evaluate ``$(NAME ARG...)`` whose ``$(`` ends at i; -> (value, end)."""
+        match = _NAME_RE.match(text, i)
+        if not match:
+            raise _SubstitutionError(f'bad substitution {text[i - 2:]!r}')
+        name, i = match.group(), match.end()
+        args = []
+        while True:
+            start = i
+            while i < len(text) and text[i] in ' \t':
+                i += 1
+            if i >= len(text):
+                raise _SubstitutionError(f'unclosed substitution $({name} ...')
+            if text[i] == ')':
+                i += 1
+                break
+            if i == start:
+                raise _SubstitutionError(f'bad substitution $({text[match.start():i + 1]}...')
+            arg, i = self.argument(text, i)
+            args.append(arg)
+        return self.evaluate(name, args), i
+
+    def argument(self, text, i):
+        parts = []
+        while i < len(text) and text[i] not in ' \t)':
+            if text.startswith('$(', i):
+                value, i = self.substitution(text, i + 2)
+                parts.append(value)
+            elif text[i] == "'":
+                close = text.find("'", i + 1)
+                if close < 0:
+                    raise _SubstitutionError(f'unclosed quote in {text!r}')
+                parts.append(text[i + 1:close])
+                i = close + 1
+            else:
+                parts.append(text[i])
+                i += 1
+        return ''.join(parts), i
+
+    def evaluate(self, name, args):
+        if name not in _SUBSTITUTIONS:
+            raise _SubstitutionError(
+                f'unsupported substitution $({name} ...) (the K11 graph subset has '
+                f'{", ".join(f"$({s} ...)" for s in _SUBSTITUTIONS)})')
+        counts = {'var': (1, 1), 'env': (1, 2), 'find-pkg-share': (1, 1)}[name]
+        if not counts[0] <= len(args) <= counts[1]:
+            usage = {'var': '$(var NAME)', 'env': '$(env NAME [DEFAULT])',
+                     'find-pkg-share': '$(find-pkg-share PKG)'}[name]
+            raise _SubstitutionError(f'{usage} takes {"1" if counts[1] == 1 else "1 or 2"} '
+                                     f'argument(s), got {len(args)}')
+        if name == 'var':
+            if args[0] not in self.vars:
+                known = ', '.join(sorted(self.vars)) or 'none'
+                raise _SubstitutionError(f'undefined launch argument in $(var {args[0]}) '
+                                         f'(defined so far: {known})')
+            return self.vars[args[0]]
+        if name == 'env':
+            if args[0] in self.environ:
+                return self.environ[args[0]]
+            if len(args) == 2:
+                return args[1]
+            raise _SubstitutionError(f'environment variable {args[0]!r} is not set '
+                                     f'(give a default: $(env {args[0]} DEFAULT))')
+        try:
+            share = self.find_pkg_share(args[0])
+        except Exception as exc:  # the caller's resolver: any failure is the file's problem
+            raise _SubstitutionError(f'$(find-pkg-share {args[0]}): {exc}') from None
+        if not isinstance(share, str) or not share:
+            raise _SubstitutionError(f'$(find-pkg-share {args[0]}) found no package')
+        return share
+
+    def param_value(self, value, what):
+        if isinstance(value, (bool, int, float)):
+            return value
+        if isinstance(value, str):
+            return self.expand(value, what)
+        if isinstance(value, list):
+            items = []
+            for k, item in enumerate(value):
+                if not isinstance(item, (bool, int, float, str)):
+                    self.fail(f'{what}[{k}] must be a string, number or boolean, got '
+                              f'{_type_name(item)}')
+                items.append(self.expand(item, f'{what}[{k}]') if isinstance(item, str)
+                             else item)
+            kinds = sorted({_scalar_kind(item) for item in items})
+            if len(kinds) > 1:
+                self.fail(f'{what} mixes {" and ".join(kinds)}: a ROS array parameter holds '
+                          f'one type')
+            return tuple(items)
+        self.fail(f'{what} must be a string, number, boolean or a list of one of those, got '
+                  f'{_type_name(value)} {value!r}')
+
+    def mapping_list(self, body, key):
+        items = body[key]
+        if not isinstance(items, list):
+            self.fail(f'{key!r} must be a list, got {_type_name(items)}')
+        for k, item in enumerate(items):
+            if not isinstance(item, dict):
+                self.fail(f'{key}[{k}] must be a mapping, got {_type_name(item)} {item!r}')
+        return items
+
+    def pairs(self, body, key, first, second, allow_empty_second=False):
+        out = []
+        for k, item in enumerate(self.mapping_list(body, key)):
+            for name in item:
+                if name not in (first, second):
+                    self.fail(f'{key}[{k}]: unknown key {name!r} (a {key} entry has {first} '
+                              f'and {second})')
+            for name in (first, second):
+                if name not in item:
+                    self.fail(f'{key}[{k}]: missing required key {name!r}')
+            out.append((self.string(item, first, f'{key}[{k}] {first!r}'),
+                        self.string(item, second, f'{key}[{k}] {second!r}',
+                                    allow_empty=allow_empty_second)))
+        return tuple(out)
+
+    # -- entries -------------------------------------------------------------
+    def arg(self, body):
+        name = self.string(body, 'name', substitute=False)
+        if not _ARG_NAME_RE.fullmatch(name):
+            self.fail(f'arg name {name!r} is not an identifier')
+        if 'description' in body:
+            self.string(body, 'description', substitute=False, allow_empty=True)
+        if name in self.vars:
+            value = self.vars[name]
+        elif 'default' in body:
+            value = self.string(body, 'default', substitute=True, allow_empty=True)
+        else:
+            self.fail(f'arg {name!r} has no default and no value was given')
+        self.vars[name] = value
+        return name, value
+
+    def node(self, body):
+        package = self.string(body, 'pkg')
+        executable = self.string(body, 'exec')
+        if '/' in executable:
+            self.fail(f"'exec' {executable!r} is an executable name, not a path")
+        node_name = self.string(body, 'name') if 'name' in body else None
+        namespace = None
+        if 'namespace' in body:
+            namespace = self.string(body, 'namespace')
+            namespace = '/' + namespace.strip('/')
+        if 'output' in body:
+            self.string(body, 'output', substitute=False)
+        extra_args = (self.words(self.string(body, 'args', substitute=False, allow_empty=True),
+                                 "'args'") if 'args' in body else ())
+        ros_args = (self.words(self.string(body, 'ros_args', substitute=False,
+                                           allow_empty=True), "'ros_args'")
+                    if 'ros_args' in body else ())
+        parameters, param_files = [], []
+        for k, item in enumerate(self.mapping_list(body, 'param') if 'param' in body else ()):
+            if 'from' in item:
+                extra = [key for key in item if key != 'from']
+                if extra:
+                    self.fail(f"param[{k}]: a params file entry has only 'from' (got also "
+                              f'{", ".join(map(repr, extra))})')
+                param_files.append(self.string(item, 'from', f"param[{k}] 'from'"))
+                continue
+            for key in item:
+                if key not in ('name', 'value'):
+                    self.fail(f"param[{k}]: unknown key {key!r} (a param has name and value, "
+                              f"or from)")
+            for key in ('name', 'value'):
+                if key not in item:
+                    self.fail(f'param[{k}]: missing required key {key!r}')
+            name = self.string(item, 'name', f"param[{k}] 'name'")
+            if param_files:
+                self.fail(f'param[{k}] {name!r} comes after a params file (from): list every '
+                          f'name/value param before the files, so the runner (-p before '
+                          f'--params-file) and ros2 launch (in order) apply the same values')
+            parameters.append((name, self.param_value(item['value'],
+                                                      f'param[{k}] {name!r} value')))
+        remaps = self.pairs(body, 'remap', 'from', 'to') if 'remap' in body else ()
+        env = self.pairs(body, 'env', 'name', 'value', True) if 'env' in body else ()
+        label = self.label(node_name or executable)
+        return ProcessSpec(label=label, kind='node', package=package, executable=executable,
+                           node_name=node_name, namespace=namespace,
+                           parameters=tuple(parameters), param_files=tuple(param_files),
+                           remaps=remaps, extra_args=extra_args, ros_args=ros_args, env=env)
+
+    def label(self, label):
+        if not _usable_label(label):
+            self.fail(f'label {label!r} is not usable as a name (no "/" or spaces)')
+        return label
+
+    def executable(self, body):
+        cmd = self.words(self.string(body, 'cmd', substitute=False), "'cmd'")
+        if not cmd:
+            self.fail("'cmd' has no words")
+        label = self.string(body, 'name') if 'name' in body else os.path.basename(cmd[0])
+        if 'output' in body:
+            self.string(body, 'output', substitute=False)
+        label = self.label(label)
+        env = self.pairs(body, 'env', 'name', 'value', True) if 'env' in body else ()
+        return ProcessSpec(label=label, kind='executable', cmd=cmd, env=env)
+
+
+def _entry_name(tag, body):
+    if not isinstance(body, dict):
+        return '?'
+    name = body.get('name')
+    if isinstance(name, str) and name:
+        return name
+    if tag == 'node':
+        executable = body.get('exec')
+        return executable if isinstance(executable, str) and executable else '?'
+    cmd = body.get('cmd')
+    if isinstance(cmd, str) and cmd.split():
+        return os.path.basename(cmd.split()[0])
+    return '?'
+
+
+def _usable_label(label):
+    return (isinstance(label, str) and bool(label) and label not in ('.', '..')
+            and '/' not in label and not any(c.isspace() for c in label))
+
+
+def _scalar_kind(value):
+    if isinstance(value, bool):
+        return 'bool'
+    return {int: 'int', float: 'float', str: 'str'}[type(value)]
+
+
+def _arg_string(value):
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    return str(value)
+
+
+# ----------------------------------------------------------------------------
+# Starting
+# ----------------------------------------------------------------------------
+
+# Words rcl's YAML parser takes for booleans (plain scalars), in any case used.
+_RCL_BOOLS = {'y', 'yes', 'n', 'no', 'true', 'false', 'on', 'off'}
+
+
+def _plain_ok(text, in_list):
+    """Whether ``text`` unquoted reads back as exactly this string (PyYAML and rcl)."""
+    if not text or text != text.strip() or text.lower() in _RCL_BOOLS:
+        return False
+    if any(not c.isprintable() for c in text):
+        return False
+    for number in (float, lambda s: int(s, 0)):
+        try:
+            number(text)
+            return False
+        except ValueError:
+            pass
+    probe = f'[{text}]' if in_list else text
+    try:
+        loaded = yaml.safe_load(probe)
+    except yaml.YAMLError:
+        return False
+    return loaded == ([text] if in_list else text)
+
+
+def _quote(text):
+    if all(c.isprintable() for c in text):
+        return "'" + text.replace("'", "''") + "'"
+    return json.dumps(text)  # a YAML double-quoted scalar
+
+
+def _format_scalar(value, in_list=False):
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return '.nan'
+        if math.isinf(value):
+            return '.inf' if value > 0 else '-.inf'
+        text = repr(value)
+        mantissa, e, exponent = text.partition('e')
+        if e and '.' not in mantissa:  # 1e+20 -> 1.0e+20: a float to every YAML reader
+            text = f'{mantissa}.0e{exponent}'
+        return text
+    if isinstance(value, str):
+        return value if _plain_ok(value, in_list) else _quote(value)
+    raise TypeError(f'not a parameter value: {value!r}')
+
+
+def format_param_value(value):
+    """A parameter value in ROS's YAML syntax for ``-p name:=VALUE``."""
+    if isinstance(value, (tuple, list)):
+        return '[' + ', '.join(_format_scalar(v, in_list=True) for v in value) + ']'
+    return _format_scalar(value)
+
+
+def command_line(spec, install_dir=INSTALL_DIR):
+    """The argv that starts ``spec`` (node executables from ``install_dir``, isolated layout)."""
+    if spec.kind == 'executable':
+        return list(spec.cmd)
+    if spec.kind != 'node':
+        raise ValueError(f'{spec.label}: unknown process kind {spec.kind!r}')
+    ros = []
+    if spec.node_name:
+        ros += ['-r', f'__node:={spec.node_name}']
+    if spec.namespace:
+        ros += ['-r', f'__ns:={spec.namespace}']
+    for name, value in spec.parameters:
+        ros += ['-p', f'{name}:={format_param_value(value)}']
+    for path in spec.param_files:
+        ros += ['--params-file', path]
+    for source, target in spec.remaps:
+        ros += ['-r', f'{source}:={target}']
+    ros += list(spec.ros_args)
+    exe = os.path.join(install_dir, spec.package, 'lib', spec.package, spec.executable)
+    return [exe, *spec.extra_args, *(['--ros-args', *ros] if ros else [])]
+
+
+def process_env(spec, base=None):
+    """The environment of ``spec``'s process: ``base`` (default os.environ) plus its env."""
+    env = dict(os.environ if base is None else base)
+    env.update(spec.env)
+    return env
+
+
+def check_executables(graph, install_dir=INSTALL_DIR, env=None):
+    """Problems that would stop the graph from starting, as one-line strings (empty: fine).
+
+    Node executables must exist and be executable; an executable's first word must be
+    on PATH (``env``'s, else os.environ's, with the process's own env on top) or be an
+    existing executable file; params files must exist.
+    """
+    problems = []
+    for spec in graph.processes:
+        if spec.kind == 'node':
+            path = command_line(spec, install_dir)[0]
+            if not os.path.isfile(path):
+                problems.append(f'{spec.label}: node executable {path} not found (is package '
+                                f'{spec.package!r} built?)')
+            elif not os.access(path, os.X_OK):
+                problems.append(f'{spec.label}: node executable {path} is not executable')
+        else:
+            word = spec.cmd[0]
+            if '/' in word:
+                if not os.path.isfile(word):
+                    problems.append(f'{spec.label}: command {word} not found')
+                elif not os.access(word, os.X_OK):
+                    problems.append(f'{spec.label}: command {word} is not executable')
+            else:
+                search = process_env(spec, env).get('PATH', os.defpath)
+                if shutil.which(word, path=search) is None:
+                    problems.append(f'{spec.label}: command {word!r} not found on PATH')
+        for path in spec.param_files:
+            if not os.path.isfile(path):
+                problems.append(f'{spec.label}: params file {path} not found')
+    return problems
+
+
+# ----------------------------------------------------------------------------
+# Changing and writing
+# ----------------------------------------------------------------------------
+
+def replace_role(graph, role_label, replacement):
+    """A new graph whose process ``role_label`` is ``replacement`` (added at the end if absent).
+
+    ``replacement`` is ``(PKG, EXE)``: a node of another package, named ``role_label``
+    (so topic and parameter names stay), keeping the old process's ROS wiring
+    (namespace, parameters, params files, remaps, ros_args) and env but not its
+    ``args`` (argv of the old executable); or a command-line string: an
+    ``executable`` labelled ``role_label`` keeping only the env.
+    """
+    if not _usable_label(role_label):
+        raise GraphError(f'{graph.path}: replace_role: bad role label {role_label!r}')
+    old = next((p for p in graph.processes if p.label == role_label), None)
+    if isinstance(replacement, str):
+        try:
+            cmd = tuple(shlex.split(replacement))
+        except ValueError as exc:
+            raise GraphError(f'{graph.path}: replace_role {role_label!r}: cannot split '
+                             f'{replacement!r} like a shell: {exc}') from None
+        if not cmd:
+            raise GraphError(f'{graph.path}: replace_role {role_label!r}: empty command')
+        new = ProcessSpec(label=role_label, kind='executable', cmd=cmd,
+                          env=old.env if old else ())
+    elif (isinstance(replacement, (tuple, list)) and len(replacement) == 2
+          and all(isinstance(r, str) and r for r in replacement)):
+        package, executable = replacement
+        if '/' in executable:
+            raise GraphError(f'{graph.path}: replace_role {role_label!r}: exec {executable!r} '
+                             f'is an executable name, not a path')
+        if old is not None and old.kind == 'node':
+            new = replace(old, package=package, executable=executable, node_name=role_label,
+                          extra_args=())
+        else:
+            new = ProcessSpec(label=role_label, kind='node', package=package,
+                              executable=executable, node_name=role_label,
+                              env=old.env if old else ())
+    else:
+        raise TypeError(f'replace_role: replacement must be (PKG, EXE) or a command string, '
+                        f'got {replacement!r}')
+    if old is None:
+        processes = graph.processes + (new,)
+    else:
+        processes = tuple(new if p is old else p for p in graph.processes)
+    return Graph(path=graph.path, args=dict(graph.args), processes=processes)
+
+
+def _literal(value, where, graph):
+    """A resolved string written back: it must not read as a substitution."""
+    if isinstance(value, str) and '$(' in value:
+        raise GraphError(f'{graph.path}: to_yaml: {where} {value!r} contains "$(", which a '
+                         f'launch file would read as a substitution')
+    return value
+
+
+def to_yaml(graph):
+    """The graph (substitutions resolved) in the launch format; parse_graph reads it back."""
+    entries = []
+    for name, value in graph.args.items():
+        entries.append({'arg': {'name': name,
+                                'default': _literal(value, f'arg {name!r}', graph)}})
+    for spec in graph.processes:
+        who = f'{spec.label!r}'
+
+        def lit(value, what, who=who):
+            return _literal(value, f'{who} {what}', graph)
+
+        env = [{'name': lit(k, 'env name'), 'value': lit(v, 'env value')} for k, v in spec.env]
+        if spec.kind == 'executable':
+            body = {'cmd': lit(shlex.join(spec.cmd), 'cmd'), 'name': lit(spec.label, 'name')}
+        elif spec.kind == 'node':
+            if (spec.node_name or spec.executable) != spec.label:
+                raise GraphError(f'{graph.path}: to_yaml: node {who} has label != node name '
+                                 f'({spec.node_name or spec.executable!r})')
+            body = {'pkg': lit(spec.package, 'pkg'), 'exec': lit(spec.executable, 'exec')}
+            if spec.node_name:
+                body['name'] = lit(spec.node_name, 'name')
+            if spec.namespace:
+                body['namespace'] = lit(spec.namespace, 'namespace')
+            if spec.extra_args:
+                body['args'] = lit(shlex.join(spec.extra_args), 'args')
+            if spec.ros_args:
+                body['ros_args'] = lit(shlex.join(spec.ros_args), 'ros_args')
+            params = []
+            for name, value in spec.parameters:
+                if isinstance(value, tuple):
+                    value = [lit(v, f'param {name!r}') for v in value]
+                params.append({'name': lit(name, 'param name'),
+                               'value': lit(value, f'param {name!r}')})
+            params += [{'from': lit(path, 'params file')} for path in spec.param_files]
+            if params:
+                body['param'] = params
+            if spec.remaps:
+                body['remap'] = [{'from': lit(a, 'remap'), 'to': lit(b, 'remap')}
+                                 for a, b in spec.remaps]
+        else:
+            raise GraphError(f'{graph.path}: to_yaml: {who} has unknown kind {spec.kind!r}')
+        if env:
+            body['env'] = env
+        entries.append({spec.kind: body})
+    header = (f'# K11 node graph in the ROS 2 YAML launch format (ros2 launch FILE), written '
+              f'by tools/k11_graph.py\n# from {" ".join(str(graph.path).split())}, '
+              f'substitutions resolved.\n')
+    return header + yaml.safe_dump({'launch': entries}, sort_keys=False,
+                                   default_flow_style=False, allow_unicode=True, width=10000)
