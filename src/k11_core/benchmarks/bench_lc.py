@@ -1,10 +1,17 @@
 """Benchmark: locomotion-controller step time per sensor message (goal <= 1 ms median).
 
 Run:  python src/k11_core/benchmarks/bench_lc.py [--mission [SECONDS]] [--soc SOC] [--parasitic A]
-                                                  [--waypoints 1,6,3,5,2,8,10,7]
+                                                  [--waypoints 1,6,3,5,2,8,10,7] [--steps N]
 Times LocomotionController.step (estimator + follower + controller) over synthetic
 20 Hz readings, the estimator update alone, the controller alone, and a bare
 filterpy EKF predict+update of the same size as a baseline. Prints median / p95 / max.
+
+Then the closed-loop figure: N (default 4000) readings of the reference mission
+recorded from the simulator with the LC driving, replayed through
+LocomotionController.step with the compiled estimator and, in the same process and
+interleaved, with the estimator as it was before (filterpy ExtendedKalmanFilter and
+numpy per reading, recreated below as ``FilterpyPoseEstimator``). Prints median and
+mean microseconds per step of both and their ratio.
 
 --mission drives the reference mission (all 10 waypoints, shortest order, 0.5 m/s)
 closed loop on the physics simulator (optionally only the first SECONDS of it)
@@ -21,9 +28,10 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 
 from filterpy.kalman import ExtendedKalmanFilter  # noqa: E402
 
+from k11_core.faults import WHEELS  # noqa: E402
 from k11_core.lc import (EstimatorNoise, LocomotionController, PlanWaypoint,  # noqa: E402
-                         PoseEstimator, SensorGeometry, differential_speed_command,
-                         friction_coefficients, local_to_gps, proportional_command)
+                         PoseEstimate, PoseEstimator, SensorGeometry, differential_speed_command,
+                         friction_coefficients, gps_to_local, local_to_gps, proportional_command)
 from k11_core.types import SensorReading  # noqa: E402
 
 GEO = SensorGeometry(0.15, 37.41, -122.06, 6_371_000.0, math.radians(13.5))
@@ -61,7 +69,239 @@ def report(name, ms):
     return float(np.median(ms))
 
 
-def main():
+# ------------------------------------------------------------------------------------
+# The estimator before the compiled kernels, for the ratio (the same code is the
+# reference of test_lc_estimator_equivalence.py, which checks the two agree to 1e-9).
+_X, _Y, _TH, _V, _W = range(5)
+_LEFT = [WHEELS.index('FL'), WHEELS.index('BL')]
+_RIGHT = [WHEELS.index('FR'), WHEELS.index('BR')]
+
+
+def _np_wrap(angle_rad):
+    return (np.asarray(angle_rad) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _np_odometry_speed(wheel_speed_rad_s, wheel_radius_m):
+    w = np.asarray(wheel_speed_rad_s, dtype=float)
+    sides = []
+    for idx in (_LEFT, _RIGHT):
+        vals = w[idx]
+        vals = vals[np.isfinite(vals)]
+        if vals.size == 0:
+            return math.nan
+        sides.append(float(vals.mean()))
+    return wheel_radius_m * 0.5 * (sides[0] + sides[1])
+
+
+class _FilterpyEkf(ExtendedKalmanFilter):
+    def __init__(self):
+        super().__init__(dim_x=5, dim_z=5)
+        self.dt_s = 0.0
+
+    def predict_x(self, u=0):
+        x = self.x
+        th, v = x[_TH], x[_V]
+        dt = self.dt_s
+        th_mid = th + 0.5 * x[_W] * dt
+        self.x = np.array([x[_X] + v * math.cos(th_mid) * dt, x[_Y] + v * math.sin(th_mid) * dt,
+                           float(_np_wrap(th + x[_W] * dt)), v, x[_W]])
+
+
+class FilterpyPoseEstimator:
+    """PoseEstimator's interface (as LocomotionController uses it) on filterpy, as before."""
+
+    def __init__(self, x0, P0, noise, geometry, t0_s=None, innovation_gate_sigma=5.0):
+        self.innovation_gate_sigma = innovation_gate_sigma
+        self.excluded = frozenset()
+        self.noise, self.geometry = noise, geometry
+        self._r_std = noise.measurement_std()
+        self.ekf = _FilterpyEkf()
+        x0 = np.array(x0, dtype=float)
+        x0[_TH] = float(_np_wrap(x0[_TH]))
+        self.ekf.x, self.ekf.P = x0, np.array(P0, dtype=float)
+        self.t_s = t0_s
+        self.used, self.rejected = (), ()
+        self.last_gps = None
+
+    @classmethod
+    def from_first_reading(cls, reading, noise, geometry):
+        new = PoseEstimator.from_first_reading(reading, noise, geometry)
+        e = new.estimate()
+        est = cls([e.x_m, e.y_m, e.theta_rad, e.v_m_s, e.omega_rad_s], e.covariance, noise,
+                  geometry, new.t_s)
+        est.last_gps = (reading.gps_latitude_deg, reading.gps_longitude_deg)
+        return est
+
+    def set_excluded_channels(self, channels):
+        self.excluded = frozenset(channels)
+
+    def estimate(self):
+        x = self.ekf.x
+        return PoseEstimate(math.nan if self.t_s is None else float(self.t_s),
+                            float(x[_X]), float(x[_Y]), float(x[_TH]), float(x[_V]),
+                            float(x[_W]), self.ekf.P.copy(), self.used, self.rejected)
+
+    def predict(self, t_s):
+        if not math.isfinite(t_s):
+            return
+        if self.t_s is None:
+            self.t_s = t_s
+            return
+        dt = t_s - self.t_s
+        if dt <= 0.0:
+            return
+        ekf = self.ekf
+        th, v = ekf.x[_TH], ekf.x[_V]
+        th_mid = th + 0.5 * ekf.x[_W] * dt
+        c, s = math.cos(th_mid), math.sin(th_mid)
+        F = np.eye(5)
+        F[_X, _TH], F[_Y, _TH] = -v * s * dt, v * c * dt
+        F[_X, _V], F[_Y, _V] = c * dt, s * dt
+        F[_X, _W], F[_Y, _W] = -0.5 * v * s * dt * dt, 0.5 * v * c * dt * dt
+        F[_TH, _W] = dt
+        ekf.F = F
+        ekf.Q = self.noise.process_covariance(dt)
+        ekf.dt_s = dt
+        x_prior, P_prior = ekf.x.copy(), ekf.P.copy()
+        ekf.predict()
+        if not (np.all(np.isfinite(ekf.x)) and np.all(np.isfinite(ekf.P))):
+            ekf.x, ekf.P = x_prior, P_prior
+        self.t_s = t_s
+
+    def update(self, reading, t_s=None):
+        stamp = reading.stamp_s if math.isfinite(reading.stamp_s) else t_s
+        if stamp is not None:
+            self.predict(float(stamp))
+        z, rows, cols, used, rejected = [], [], [], [], []
+        for name, gz, grows, gcols in self._measurements(reading):
+            if name in ('gps', 'mag') and not self._passes_gate(gz, grows, gcols):
+                rejected.append(name)
+                continue
+            z += gz
+            rows += grows
+            cols += gcols
+            used.append(name)
+        if rows:
+            self._fuse(np.array(z), rows, cols)
+        self.used, self.rejected = tuple(used), tuple(rejected)
+        return self.estimate()
+
+    def _passes_gate(self, z, rows, cols):
+        if self.innovation_gate_sigma is None:
+            return True
+        y = np.array(z) - self.ekf.x[cols]
+        y[np.array(cols) == _TH] = _np_wrap(y[np.array(cols) == _TH])
+        S = self.ekf.P[np.ix_(cols, cols)] + np.diag(self._r_std[rows] ** 2)
+        return float(y @ np.linalg.solve(S, y)) <= self.innovation_gate_sigma ** 2
+
+    def _measurements(self, reading):
+        geo, off, groups = self.geometry, self.excluded, []
+        lat, lon = reading.gps_latitude_deg, reading.gps_longitude_deg
+        if math.isfinite(lat) and math.isfinite(lon) and not (
+                'gps_latitude' in off or 'gps_longitude' in off) and (lat, lon) != self.last_gps:
+            self.last_gps = (lat, lon)
+            x, y = gps_to_local(lat, lon, geo)
+            groups.append(('gps', [x, y], [0, 1], [_X, _Y]))
+        mag = np.asarray(reading.mag_ut, dtype=float)
+        if mag.size >= 2 and math.isfinite(mag[0]) and math.isfinite(mag[1]) \
+                and (mag[0] != 0.0 or mag[1] != 0.0) and not ('mag_x' in off or 'mag_y' in off):
+            heading = float(_np_wrap(math.atan2(mag[0], mag[1]) - geo.mag_declination_rad))
+            groups.append(('mag', [heading], [2], [_TH]))
+        wheels = np.asarray(reading.wheel_speed_rad_s, dtype=float)
+        if off:
+            wheels = np.array([math.nan if f'wheel_speed_{w}' in off else s
+                               for w, s in zip(WHEELS, wheels)])
+        plausible = np.abs(wheels) <= self.noise.max_plausible_wheel_speed_rad_s
+        if not np.all(plausible):
+            wheels = np.where(plausible, wheels, math.nan)
+        v = _np_odometry_speed(wheels, geo.wheel_radius_m)
+        if math.isfinite(v):
+            groups.append(('odometry', [v], [3], [_V]))
+        gyro = np.asarray(reading.gyro_rad_s, dtype=float)
+        if gyro.size >= 3 and abs(gyro[2]) <= self.noise.max_plausible_yaw_rate_rad_s \
+                and 'gyro_z' not in off:
+            groups.append(('gyro', [float(gyro[2])], [4], [_W]))
+        return groups
+
+    def _fuse(self, z, rows, cols):
+        H = np.zeros((len(cols), 5))
+        H[np.arange(len(cols)), cols] = 1.0
+        R = np.diag(self._r_std[rows] ** 2)
+        heading_rows = [k for k, c in enumerate(cols) if c == _TH]
+
+        def residual(a, b):
+            r = a - b
+            for k in heading_rows:
+                r[k] = float(_np_wrap(r[k]))
+            return r
+
+        ekf = self.ekf
+        x_prior, P_prior = ekf.x.copy(), ekf.P.copy()
+        ekf.dim_z = len(cols)
+        ekf.update(z, lambda s: H, lambda s: H @ s, R=R, residual=residual)
+        if not (np.all(np.isfinite(ekf.x)) and np.all(np.isfinite(ekf.P))):
+            ekf.x, ekf.P = x_prior, P_prior
+            return
+        ekf.x[_TH] = float(_np_wrap(ekf.x[_TH]))
+
+
+def record_reference_mission(n_steps, seed=1):
+    """n_steps (reading, t_s) of the reference mission, closed loop on the simulator."""
+    from k11_core.lc import plan_from_mission
+    from k11_core.mission import load_reference_mission, shortest_open_tour
+    from k11_core.rover import RoverParameters, Simulator
+    p = RoverParameters.default()
+    m = load_reference_mission()
+    _length, order = shortest_open_tour(m)
+    plan = plan_from_mission(m, order, m.cruise_speed_m_s)
+    sim = Simulator(p, seed=seed, sensor_rate_hz=20.0)
+    lc = LocomotionController.from_rover_parameters(p)
+    lc.set_plan(plan)
+    data = []
+    for _ in range(n_steps):
+        reading, t = sim.sensors(), sim.t_s
+        data.append((reading.copy(), t))
+        cmd, _status = lc.step(reading, t)
+        sim.step(cmd, 0.05)
+    return p, plan, data
+
+
+def closed_loop_step_time(n_steps=4000, repeats=5):
+    """Per-step time (us) of LocomotionController.step replaying the reference mission,
+    compiled estimator vs the filterpy one; the two are interleaved over ``repeats``."""
+    p, plan, data = record_reference_mission(n_steps)
+
+    def replay(estimator_cls):
+        lc = LocomotionController.from_rover_parameters(p)
+        lc.set_plan(plan)
+        lc.estimator = estimator_cls.from_first_reading(data[0][0], lc.noise, lc.geometry)
+        us = np.empty(len(data))
+        for k, (reading, t) in enumerate(data):
+            t0 = time.perf_counter()
+            lc.step(reading, t)
+            us[k] = time.perf_counter() - t0
+        return us * 1e6
+
+    replay(PoseEstimator)          # first calls: load (or compile) the kernels
+    replay(FilterpyPoseEstimator)
+    runs = {PoseEstimator: [], FilterpyPoseEstimator: []}
+    for _ in range(repeats):
+        for cls in runs:
+            runs[cls].append(replay(cls))
+    new, old = (np.concatenate(runs[c]) for c in (PoseEstimator, FilterpyPoseEstimator))
+    print(f'\nclosed loop, reference mission, {n_steps} readings x {repeats} replays '
+          f'(interleaved):')
+    for label, us in (('LocomotionController.step (compiled EKF)', new),
+                      ('LocomotionController.step (filterpy EKF, before)', old)):
+        print(f'{label:52s} median {np.median(us):7.1f} us  mean {np.mean(us):7.1f} us  '
+              f'p95 {np.percentile(us, 95):7.1f} us')
+    print(f'ratio filterpy / compiled: median {np.median(old) / np.median(new):.2f}x, '
+          f'mean {np.mean(old) / np.mean(new):.2f}x; goal <= 40 us median: '
+          f'{"met" if np.median(new) <= 40.0 else "NOT met"}')
+    return float(np.median(new)), float(np.mean(new))
+
+
+def main(closed_loop_steps=4000):
     data = readings(N)
     ekf = ExtendedKalmanFilter(5, 5)
     ekf.x = np.zeros(5)
@@ -75,6 +315,8 @@ def main():
         ekf.update(np.zeros(5), lambda s: H, lambda s: H @ s)
     base = report('baseline: bare filterpy EKF predict+update', timed(bare, data))
 
+    # First call outside the timing: loads the compiled kernels (compiles them once per machine).
+    PoseEstimator([0, 0, 0, 0, 0], np.eye(5), EstimatorNoise(), GEO, t0_s=0.0).update(data[1])
     est = PoseEstimator([0, 0, 0, 0, 0], np.eye(5), EstimatorNoise(), GEO, t0_s=0.0)
     e_ms = report('PoseEstimator.update', timed(lambda r, k: est.update(r), data))
 
@@ -92,6 +334,8 @@ def main():
                       timed(lambda r, k: lc.step(r, r.stamp_s), data))
     print(f'step / bare EKF ratio: {s_ms / base:.2f}; estimator share of step: '
           f'{e_ms / s_ms:.0%}; goal <= 1 ms median: {"met" if s_ms <= 1.0 else "NOT met"}')
+    if closed_loop_steps:
+        closed_loop_step_time(closed_loop_steps)
 
 
 def mission(max_s=None, seed=1, initial_soc=None, parasitic_a=0.0, order=None):
@@ -151,8 +395,9 @@ def mission(max_s=None, seed=1, initial_soc=None, parasitic_a=0.0, order=None):
             continue
         print(f'{name} error after 10 s: median {np.median(err):.3f} {unit}, p95 '
               f'{np.percentile(err, 95):.3f} {unit}, max {np.max(err):.3f} {unit}')
-    print(f'LC step in the loop: median {np.median(step_ms):.4f} ms, p95 '
-          f'{np.percentile(step_ms, 95):.4f} ms; wall {wall:.1f} s for {len(step_ms)} steps')
+    print(f'LC step in the loop: median {np.median(step_ms):.4f} ms, mean '
+          f'{np.mean(step_ms):.4f} ms, p95 {np.percentile(step_ms, 95):.4f} ms; '
+          f'wall {wall:.1f} s for {len(step_ms)} steps')
 
 
 if __name__ == '__main__':
@@ -167,10 +412,12 @@ if __name__ == '__main__':
     parser.add_argument('--waypoints', default=None, metavar='IDS',
                         help='comma-separated waypoint ids to visit (default all), e.g. '
                         '1,6,3,5,2,8,10,7 (the paper 8.1 reduced plan)')
+    parser.add_argument('--steps', type=int, default=4000, metavar='N',
+                        help='readings of the closed-loop replay (0: skip it)')
     args = parser.parse_args()
     if args.mission is not None:
         ids = [int(i) for i in args.waypoints.split(',')] if args.waypoints else None
         mission(args.mission or None, initial_soc=args.soc, parasitic_a=args.parasitic,
                 order=ids)
     else:
-        main()
+        main(args.steps)

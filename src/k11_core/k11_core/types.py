@@ -122,9 +122,29 @@ def validate_wheel_command(speeds_rad_s, limit_rad_s: float) -> Tuple[np.ndarray
     u = np.asarray(speeds_rad_s, dtype=float).reshape(-1)
     if u.size != N_WHEELS:
         return np.zeros(N_WHEELS), f'expected {N_WHEELS} wheel speeds, got {u.size}; commanding 0'
-    if not np.all(np.isfinite(u)):
-        return np.zeros(N_WHEELS), f'non-finite wheel command {u.tolist()}; commanding 0'
-    clamped = np.clip(u, -limit_rad_s, limit_rad_s)
-    if np.any(clamped != u):
-        return clamped, (f'wheel command {u.tolist()} beyond +-{limit_rad_s} rad/s; clamped')
+    # Plain float arithmetic: numpy reductions cost more than the work on 4 numbers.
+    values = u.tolist()
+    for value in values:
+        if not math.isfinite(value):
+            return np.zeros(N_WHEELS), f'non-finite wheel command {values}; commanding 0'
+    if not isinstance(limit_rad_s, (int, float)) or limit_rad_s != limit_rad_s:
+        # A NaN or non-scalar limit: numpy's clip semantics (NaN propagates).
+        clamped = np.clip(u, -limit_rad_s, limit_rad_s)
+        changed = bool(np.any(clamped != u))
+    else:
+        hi = float(limit_rad_s)
+        lo = -hi
+        if lo <= hi:
+            changed = False
+            for value in values:
+                if not lo <= value <= hi:
+                    changed = True
+                    break
+            if changed:
+                clamped = np.array([min(max(value, lo), hi) for value in values])
+        else:   # a negative limit: np.clip(u, lo, hi) gives hi everywhere
+            changed = any(value != hi for value in values)
+            clamped = np.full(N_WHEELS, hi)
+    if changed:
+        return clamped, (f'wheel command {values} beyond +-{limit_rad_s} rad/s; clamped')
     return u.copy(), ''

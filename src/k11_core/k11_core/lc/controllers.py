@@ -62,10 +62,10 @@ def saturate_side_speeds(u_left: float, u_right: float, limit_left: float,
 def side_speeds_to_wheels(u_left_m_s: float, u_right_m_s: float,
                           wheel_radius_m: float) -> np.ndarray:
     """Eqs 48-51: both wheels of a side get the side speed; returns rad/s, WHEELS order."""
-    out = np.empty(4)
-    out[[_FL, _BL]] = u_left_m_s / wheel_radius_m
-    out[[_FR, _BR]] = u_right_m_s / wheel_radius_m
-    return out
+    out = [0.0] * 4
+    out[_FL] = out[_BL] = u_left_m_s / wheel_radius_m
+    out[_FR] = out[_BR] = u_right_m_s / wheel_radius_m
+    return np.array(out)
 
 
 def proportional_command(heading_error_rad: float, cruise_speed_m_s: float,
@@ -85,10 +85,18 @@ def differential_factors(friction_nms) -> np.ndarray:
     ``friction_nms``: axle viscous friction mu_f per wheel in N m s/rad. The paper
     adds 1 to mu_f, so the 1 is in the same unit (N m s/rad).
     """
-    mu = np.asarray(friction_nms, dtype=float).reshape(-1)
-    if mu.size != 4 or not np.all(np.isfinite(mu)) or np.any(mu < 0.0):
-        raise ValueError(f'friction_nms must be 4 finite values >= 0, got {mu.tolist()}')
-    k = np.empty(4)
+    return np.array(_differential_factors(friction_nms))
+
+
+def _differential_factors(friction_nms) -> list:
+    """differential_factors as a list of 4 floats (plain arithmetic: 4 values)."""
+    mu = np.asarray(friction_nms, dtype=float).reshape(-1).tolist()
+    if len(mu) != 4:
+        raise ValueError(f'friction_nms must be 4 finite values >= 0, got {mu}')
+    for m in mu:
+        if not (math.isfinite(m) and m >= 0.0):
+            raise ValueError(f'friction_nms must be 4 finite values >= 0, got {mu}')
+    k = [0.0] * 4
     for front, back in ((_FL, _BL), (_FR, _BR)):
         k[front] = 2.0 / (1.0 + (1.0 + mu[front]) / (1.0 + mu[back]))
         # Written as 2 - k_F so that (u_F + u_B)/2 = u_side holds to rounding (eqs 56-57).
@@ -105,15 +113,23 @@ def differential_speed_command(heading_error_rad: float, cruise_speed_m_s: float
     limit of max / max(k_F, k_B), so no wheel exceeds the limit and each side's
     mean equals its side speed (eqs 56-57) also when saturated.
     """
-    k = differential_factors(friction_nms)
+    k = _differential_factors(friction_nms)
     u_l, u_r = proportional_side_speeds(heading_error_rad, cruise_speed_m_s,
                                         heading_gain_m_s_per_rad)
     limit = max_wheel_speed_rad_s * wheel_radius_m
     u_l, u_r = saturate_side_speeds(u_l, u_r, limit / max(k[_FL], k[_BL]),
                                     limit / max(k[_FR], k[_BR]))
-    wheels = side_speeds_to_wheels(u_l, u_r, wheel_radius_m) * k
-    # Guard against rounding pushing a wheel a hair over the limit.
-    return np.clip(wheels, -max_wheel_speed_rad_s, max_wheel_speed_rad_s)
+    side = [0.0] * 4
+    side[_FL] = side[_BL] = u_l / wheel_radius_m            # eqs 48-51, then 52-55
+    side[_FR] = side[_BR] = u_r / wheel_radius_m
+    wheels = [s * f for s, f in zip(side, k)]
+    # Guard against rounding pushing a wheel a hair over the limit (np.clip semantics;
+    # a NaN limit is left to np.clip, which propagates it).
+    hi = max_wheel_speed_rad_s
+    if hi != hi:
+        return np.clip(np.array(wheels), -hi, hi)
+    lo = -hi
+    return np.array([min(max(w, lo), hi) for w in wheels], dtype=float)
 
 
 def friction_coefficients(nominal_friction_nms: float,

@@ -1,6 +1,6 @@
 """Pose estimation from sensors only (paper §4.1.4 sensor models, §6 estimated pose).
 
-An extended Kalman filter (filterpy ``ExtendedKalmanFilter``) over the state
+An extended Kalman filter over the state
 
     s = [x_m, y_m, theta_rad, v_m_s, omega_rad_s]     (ENU: x east, y north, theta CCW from x)
 
@@ -19,7 +19,15 @@ Correction, with every channel of a SensorReading that is present (NaN = absent)
 All present channels go into one stacked update per reading (cheaper than one
 update per sensor and identical in result for independent noises). The heading
 residual is wrapped to [-pi, pi] and so is the heading state.
+
+The filter arithmetic (predict, innovation gate, stacked Joseph-form update) is
+compiled like the simulator's kernels (numba, ``_ekf_kernels``); it implements
+the same formulas as filterpy's ``ExtendedKalmanFilter``, which this module used
+before and no longer imports (``test_lc_estimator_equivalence.py`` keeps a
+filterpy reference and checks that both agree step by step). Turning a reading
+into measurements is plain ``math`` on floats.
 """
+
 from __future__ import annotations
 
 import math
@@ -27,10 +35,10 @@ from dataclasses import dataclass, field
 from typing import FrozenSet, Iterable, Optional, Tuple
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
 
 from ..faults import WHEELS
 from ..types import SensorReading
+from . import _ekf_kernels as _k
 
 STATE_NAMES: Tuple[str, ...] = ('x_m', 'y_m', 'theta_rad', 'v_m_s', 'omega_rad_s')
 N_STATE = len(STATE_NAMES)
@@ -42,9 +50,17 @@ _LEFT = [WHEELS.index('FL'), WHEELS.index('BL')]
 _RIGHT = [WHEELS.index('FR'), WHEELS.index('BR')]
 
 
+_TWO_PI = 2.0 * math.pi
+
+
 def wrap_angle(angle_rad):
     """Wrap an angle (or array of angles) to [-pi, pi)."""
-    return (np.asarray(angle_rad) + math.pi) % (2.0 * math.pi) - math.pi
+    return (np.asarray(angle_rad) + math.pi) % _TWO_PI - math.pi
+
+
+def _wrap(angle_rad: float) -> float:
+    """wrap_angle for one float, in plain math (the same float operations, same result)."""
+    return (angle_rad + math.pi) % _TWO_PI - math.pi
 
 
 @dataclass(frozen=True)
@@ -93,7 +109,7 @@ def local_to_gps(x_m: float, y_m: float, geo: SensorGeometry) -> Tuple[float, fl
 
 def magnetometer_heading(mag_x_ut: float, mag_y_ut: float, geo: SensorGeometry) -> float:
     """Invert eqs 38-39: heading theta in rad (CCW from x east), wrapped to [-pi, pi)."""
-    return float(wrap_angle(math.atan2(mag_x_ut, mag_y_ut) - geo.mag_declination_rad))
+    return float(_wrap(math.atan2(mag_x_ut, mag_y_ut) - geo.mag_declination_rad))
 
 
 def odometry_speed(wheel_speed_rad_s, wheel_radius_m: float) -> float:
@@ -102,6 +118,8 @@ def odometry_speed(wheel_speed_rad_s, wheel_radius_m: float) -> float:
     A side's mean uses the wheels of that side that report (one NaN wheel is tolerated).
     """
     w = np.asarray(wheel_speed_rad_s, dtype=float)
+    if w.shape == (4,):
+        return _odometry_speed4(w.tolist(), wheel_radius_m)
     sides = []
     for idx in (_LEFT, _RIGHT):
         vals = w[idx]
@@ -110,6 +128,22 @@ def odometry_speed(wheel_speed_rad_s, wheel_radius_m: float) -> float:
             return math.nan
         sides.append(float(vals.mean()))
     return wheel_radius_m * 0.5 * (sides[0] + sides[1])
+
+
+def _side_mean(a: float, b: float) -> float:
+    """Mean of the finite ones of two floats (NaN if neither), as numpy's mean computes it."""
+    if math.isfinite(a):
+        return (a + b) / 2.0 if math.isfinite(b) else a
+    return b if math.isfinite(b) else math.nan
+
+
+def _odometry_speed4(w, wheel_radius_m: float) -> float:
+    """odometry_speed for a list of 4 floats (WHEELS order), plain math."""
+    left = _side_mean(w[_LEFT[0]], w[_LEFT[1]])
+    right = _side_mean(w[_RIGHT[0]], w[_RIGHT[1]])
+    if left != left or right != right:          # NaN: a side without a reading
+        return math.nan
+    return wheel_radius_m * 0.5 * (left + right)
 
 
 @dataclass(frozen=True)
@@ -173,23 +207,6 @@ class PoseEstimate:
         return float(math.sqrt(max(np.linalg.eigvalsh(self.covariance[:2, :2]))))
 
 
-class _PoseEkf(ExtendedKalmanFilter):
-    """filterpy EKF with the nonlinear unicycle prediction (eqs 7-9)."""
-
-    def __init__(self) -> None:
-        super().__init__(dim_x=N_STATE, dim_z=5)
-        self.dt_s = 0.0
-
-    def predict_x(self, u=0):
-        x = self.x
-        th, v = x[_TH], x[_V]
-        dt = self.dt_s
-        # Midpoint heading: exact for constant omega to second order.
-        th_mid = th + 0.5 * x[_W] * dt
-        self.x = np.array([x[_X] + v * math.cos(th_mid) * dt, x[_Y] + v * math.sin(th_mid) * dt,
-                           float(wrap_angle(th + x[_W] * dt)), v, x[_W]])
-
-
 class PoseEstimator:
     """EKF pose estimator fed with SensorReadings (never with simulator truth).
 
@@ -236,10 +253,13 @@ class PoseEstimator:
         self.noise = noise
         self.geometry = geometry
         self._r_std = noise.measurement_std()
-        self._ekf = _PoseEkf()
+        # Measurement variances in state order (GPS x, GPS y, heading, speed, yaw rate):
+        # measurement k is state k, so H is a selection matrix (see _ekf_kernels).
+        self._r2 = np.ascontiguousarray(self._r_std ** 2, dtype=float)
+        self._noise_cached: Optional[EstimatorNoise] = None
         x0[_TH] = float(wrap_angle(x0[_TH]))
-        self._ekf.x = x0
-        self._ekf.P = P0.copy()
+        self._x = np.ascontiguousarray(x0)
+        self._P = np.ascontiguousarray(P0.copy())
         self._t_s = t0_s
         self._used: Tuple[str, ...] = ()
         self._rejected: Tuple[str, ...] = ()
@@ -285,43 +305,46 @@ class PoseEstimator:
             raise ValueError(f'channel(s) {unknown} are not used by the pose estimator; '
                              f'known: {list(POSE_CHANNELS)}')
         self._excluded = chosen
+        # Looked up once here, not per reading.
+        self._use_gps = not ('gps_latitude' in chosen or 'gps_longitude' in chosen)
+        self._use_mag = not ('mag_x' in chosen or 'mag_y' in chosen)
+        self._use_gyro = 'gyro_z' not in chosen
+        self._use_wheel = tuple(f'wheel_speed_{w}' not in chosen for w in WHEELS)
 
     def estimate(self) -> PoseEstimate:
-        x = self._ekf.x
+        x, y, th, v, w = self._x.tolist()
         return PoseEstimate(math.nan if self._t_s is None else float(self._t_s),
-                            float(x[_X]), float(x[_Y]), float(x[_TH]), float(x[_V]),
-                            float(x[_W]), self._ekf.P.copy(), self._used, self._rejected)
+                            x, y, th, v, w, self._P.copy(), self._used, self._rejected)
+
+    def _noise_arrays(self) -> np.ndarray:
+        """Process densities (5,) of self.noise, recomputed only when self.noise is replaced."""
+        noise = self.noise
+        if noise is not self._noise_cached:
+            self._q = np.ascontiguousarray(noise.process_covariance(1.0).diagonal(), dtype=float)
+            self._max_wheel = noise.max_plausible_wheel_speed_rad_s
+            self._max_yaw_rate = noise.max_plausible_yaw_rate_rad_s
+            self._noise_cached = noise
+        return self._q
+
+    def _dt_to(self, t_s: float) -> float:
+        """Time step to t_s (s) and advance the clock; 0.0 when there is nothing to predict."""
+        if not math.isfinite(t_s):
+            return 0.0
+        if self._t_s is None:
+            self._t_s = t_s
+            return 0.0
+        dt = t_s - self._t_s
+        if dt <= 0.0:
+            return 0.0
+        self._t_s = t_s
+        return float(dt)
 
     def predict(self, t_s: float) -> None:
         """Propagate to time t_s (s). Earlier or equal times do nothing."""
-        if not math.isfinite(t_s):
-            return
-        if self._t_s is None:
-            self._t_s = t_s
-            return
-        dt = t_s - self._t_s
-        if dt <= 0.0:
-            return
-        ekf = self._ekf
-        th, v = ekf.x[_TH], ekf.x[_V]
-        th_mid = th + 0.5 * ekf.x[_W] * dt
-        c, s = math.cos(th_mid), math.sin(th_mid)
-        F = np.eye(N_STATE)
-        F[_X, _TH] = -v * s * dt
-        F[_Y, _TH] = v * c * dt
-        F[_X, _V] = c * dt
-        F[_Y, _V] = s * dt
-        F[_X, _W] = -0.5 * v * s * dt * dt
-        F[_Y, _W] = 0.5 * v * c * dt * dt
-        F[_TH, _W] = dt
-        ekf.F = F
-        ekf.Q = self.noise.process_covariance(dt)
-        ekf.dt_s = dt
-        x_prior, P_prior = ekf.x.copy(), ekf.P.copy()
-        ekf.predict()
-        if not (np.all(np.isfinite(ekf.x)) and np.all(np.isfinite(ekf.P))):
-            ekf.x, ekf.P = x_prior, P_prior     # absurd time jump: keep the last estimate
-        self._t_s = t_s
+        dt = self._dt_to(float(t_s))
+        if dt > 0.0:
+            # An absurd time jump (non-finite result) keeps the last estimate.
+            _k.ekf_predict(self._x, self._P, dt, self._noise_arrays())
 
     def update(self, reading: SensorReading, t_s: Optional[float] = None) -> PoseEstimate:
         """Predict to the reading's time and fuse its valid channels; returns the estimate.
@@ -329,86 +352,78 @@ class PoseEstimator:
         The time used is reading.stamp_s, or t_s when the stamp is NaN. The reading
         is not modified. Channels that are NaN are skipped, so NaN never enters the state.
         """
+        q = self._noise_arrays()
         stamp = reading.stamp_s if math.isfinite(reading.stamp_s) else t_s
-        if stamp is not None:
-            self.predict(float(stamp))
-        z, rows, cols, used, rejected = [], [], [], [], []
-        for name, gz, grows, gcols in self._measurements(reading):
-            if name in ('gps', 'mag') and not self._passes_gate(gz, grows, gcols):
-                rejected.append(name)
-                continue
-            z += gz
-            rows += grows
-            cols += gcols
-            used.append(name)
-        if rows:
-            self._fuse(np.array(z), rows, cols)
-        self._used = tuple(used)
-        self._rejected = tuple(rejected)
+        dt = 0.0 if stamp is None else self._dt_to(float(stamp))
+        mask, z = self._measurements(reading)
+        gate = self.innovation_gate_sigma
+        flags = _k.ekf_step(self._x, self._P, q, self._r2, dt, z[0], z[1], z[2], z[3], z[4],
+                            mask, gate is not None, 0.0 if gate is None else float(gate) ** 2)
+        if mask == _ALL_GROUPS and not flags & _REJECTED:
+            used, rejected = _ALL_USED, ()           # the usual case
+        else:
+            used, rejected = [], []
+            for name, bits in _GROUPS:
+                if mask & bits == bits:
+                    (rejected if flags & _REJECT_FLAG.get(name, 0) else used).append(name)
+            used, rejected = tuple(used), tuple(rejected)
+        self._used = used
+        self._rejected = rejected
         return self.estimate()
 
-    def _passes_gate(self, z, rows, cols) -> bool:
-        if self.innovation_gate_sigma is None:
-            return True
-        y = np.array(z) - self._ekf.x[cols]
-        y[np.array(cols) == _TH] = wrap_angle(y[np.array(cols) == _TH])
-        S = self._ekf.P[np.ix_(cols, cols)] + np.diag(self._r_std[rows] ** 2)
-        return float(y @ np.linalg.solve(S, y)) <= self.innovation_gate_sigma ** 2
-
     def _measurements(self, reading: SensorReading):
-        """[(name, z values, rows of R, state columns)] for every valid channel group."""
+        """(mask, z): bit k of mask set when state k is measured, z[k] its value (5 floats).
+
+        GPS sets bits 0-1 (x, y), the magnetometer bit 2 (theta), odometry bit 3 (v),
+        the gyro bit 4 (omega). Plain math on floats: this runs once per reading.
+        """
         geo = self.geometry
-        groups = []
-        off = self._excluded
+        mask = 0
+        z = [math.nan] * N_STATE
         lat, lon = reading.gps_latitude_deg, reading.gps_longitude_deg
-        if math.isfinite(lat) and math.isfinite(lon) and not (
-                'gps_latitude' in off or 'gps_longitude' in off) and (
+        if math.isfinite(lat) and math.isfinite(lon) and self._use_gps and (
                 self.fuse_repeated_gps or (lat, lon) != self._last_gps):
             self._last_gps = (lat, lon)
-            x, y = gps_to_local(lat, lon, geo)
-            groups.append(('gps', [x, y], [0, 1], [_X, _Y]))
-        mag = np.asarray(reading.mag_ut, dtype=float)
-        if mag.size >= 2 and math.isfinite(mag[0]) and math.isfinite(mag[1]) \
-                and (mag[0] != 0.0 or mag[1] != 0.0) and not ('mag_x' in off or 'mag_y' in off):
-            groups.append(('mag', [magnetometer_heading(mag[0], mag[1], geo)], [2], [_TH]))
-        wheels = np.asarray(reading.wheel_speed_rad_s, dtype=float)
-        if off:
-            wheels = np.array([math.nan if f'wheel_speed_{w}' in off else s
-                               for w, s in zip(WHEELS, wheels)])
-        plausible = np.abs(wheels) <= self.noise.max_plausible_wheel_speed_rad_s
-        if not np.all(plausible):
-            wheels = np.where(plausible, wheels, math.nan)
-        v = odometry_speed(wheels, geo.wheel_radius_m)
+            z[_X], z[_Y] = gps_to_local(lat, lon, geo)
+            mask |= _k.GPS_MASK
+        mag = _floats(reading.mag_ut)
+        if len(mag) >= 2 and self._use_mag:
+            mx, my = mag[0], mag[1]
+            if math.isfinite(mx) and math.isfinite(my) and (mx != 0.0 or my != 0.0):
+                z[_TH] = magnetometer_heading(mx, my, geo)
+                mask |= _k.MAG_MASK
+        wheels = _floats(reading.wheel_speed_rad_s)
+        limit = self._max_wheel
+        use = self._use_wheel
+        if len(wheels) == 4:
+            # Excluded and implausible wheels count as absent (NaN).
+            wheels = [s if u and abs(s) <= limit else math.nan for s, u in zip(wheels, use)]
+            v = _odometry_speed4(wheels, geo.wheel_radius_m)
+        else:   # not the 4 wheels of WHEELS: the general (numpy) path
+            w = np.array([math.nan if not u else s for s, u in zip(wheels, use)])
+            v = odometry_speed(np.where(np.abs(w) <= limit, w, math.nan), geo.wheel_radius_m)
         if math.isfinite(v):
-            groups.append(('odometry', [v], [3], [_V]))
-        gyro = np.asarray(reading.gyro_rad_s, dtype=float)
-        if gyro.size >= 3 and abs(gyro[2]) <= self.noise.max_plausible_yaw_rate_rad_s \
-                and 'gyro_z' not in off:
-            groups.append(('gyro', [float(gyro[2])], [4], [_W]))
-        return groups
+            z[_V] = v
+            mask |= 1 << _V
+        gyro = _floats(reading.gyro_rad_s)
+        if len(gyro) >= 3 and abs(gyro[2]) <= self._max_yaw_rate and self._use_gyro:
+            z[_W] = gyro[2]
+            mask |= 1 << _W
+        return mask, z
 
-    def _fuse(self, z: np.ndarray, rows, cols) -> None:
-        # Every measurement is one state component, so H is a selection matrix.
-        H = np.zeros((len(cols), N_STATE))
-        H[np.arange(len(cols)), cols] = 1.0
-        R = np.diag(self._r_std[rows] ** 2)
-        heading_rows = [k for k, c in enumerate(cols) if c == _TH]
 
-        def residual(a, b):
-            r = a - b
-            for k in heading_rows:
-                r[k] = float(wrap_angle(r[k]))
-            return r
+def _floats(values) -> list:
+    """A reading's array field as a list of Python floats."""
+    a = np.asarray(values, dtype=float)
+    return a.tolist() if a.ndim == 1 else a.reshape(-1).tolist()
 
-        ekf = self._ekf
-        x_prior, P_prior = ekf.x.copy(), ekf.P.copy()
-        ekf.dim_z = len(cols)
-        ekf.update(z, lambda s: H, lambda s: H @ s, R=R, residual=residual)
-        if not (np.all(np.isfinite(ekf.x)) and np.all(np.isfinite(ekf.P))):
-            # Last line of defence: never let a numerical failure poison the state.
-            ekf.x, ekf.P = x_prior, P_prior
-            return
-        ekf.x[_TH] = float(wrap_angle(ekf.x[_TH]))
+
+_GROUPS = (('gps', _k.GPS_MASK), ('mag', _k.MAG_MASK), ('odometry', 1 << _V),
+           ('gyro', 1 << _W))
+_ALL_GROUPS = 0b11111
+_ALL_USED = tuple(name for name, _ in _GROUPS)
+_REJECT_FLAG = {'gps': _k.GPS_REJECTED, 'mag': _k.MAG_REJECTED}
+_REJECTED = _k.GPS_REJECTED | _k.MAG_REJECTED
 
 
 def measured_pose(reading: SensorReading,

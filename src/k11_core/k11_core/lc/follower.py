@@ -30,7 +30,7 @@ from ..types import SensorReading, validate_wheel_command
 from .controllers import (FrictionDiagnosis, differential_speed_command,
                           friction_coefficients, proportional_command)
 from .estimator import (DEFAULT_P0, EstimatorNoise, PoseEstimate, PoseEstimator,
-                        SensorGeometry, wrap_angle)
+                        SensorGeometry, _wrap)
 
 
 @dataclass(frozen=True)
@@ -170,6 +170,10 @@ class WaypointFollower:
         self._distance_m = 0.0
         self._last_t: Optional[float] = None
         self._turning = False
+        # Caches of _remaining() and of the plan part of progress() (None: recompute),
+        # cleared whenever the plan or the arrivals change (set_plan, an arrival).
+        self._pending: Optional[List[PlanWaypoint]] = None
+        self._progress_parts: Optional[tuple] = None
 
     @property
     def plan(self) -> Tuple[PlanWaypoint, ...]:
@@ -186,18 +190,26 @@ class WaypointFollower:
         self._plan = checked
         self._has_plan = True
         self._turning = False
+        self._pending = self._progress_parts = None
         return True, ''
 
     def _remaining(self) -> List[PlanWaypoint]:
-        return [w for w in self._plan if w.id not in self._reached]
+        """Plan entries not reached yet, in plan order (do not modify the list)."""
+        if self._pending is None:
+            self._pending = [w for w in self._plan if w.id not in self._reached]
+        return self._pending
 
     def progress(self) -> Progress:
-        remaining = self._remaining()
-        reached = tuple((i, self._reached[i].t_s) for i in self._reached_order)
-        return Progress(remaining[0].id if remaining else None, reached,
-                        float(sum(self._reached[i].reward for i in self._reached_order)),
-                        self._distance_m, tuple(w.id for w in remaining),
-                        self._has_plan and not remaining)
+        parts = self._progress_parts
+        if parts is None:
+            remaining = self._remaining()
+            reached = tuple((i, self._reached[i].t_s) for i in self._reached_order)
+            parts = self._progress_parts = (
+                remaining[0].id if remaining else None, reached,
+                float(sum(self._reached[i].reward for i in self._reached_order)),
+                tuple(w.id for w in remaining), self._has_plan and not remaining)
+        current, reached, reward, remaining_ids, finished = parts
+        return Progress(current, reached, reward, self._distance_m, remaining_ids, finished)
 
     def update(self, pose: PoseEstimate, t_s: float) -> Guidance:
         """Guidance for this pose; records arrivals (never mutates pose)."""
@@ -221,9 +233,10 @@ class WaypointFollower:
             event = ReachedEvent(target.id, float(t_s), float(target.reward), x, y)
             self._reached[target.id] = event
             self._reached_order.append(target.id)
+            self._pending = self._progress_parts = None
             events.append(event)
             self._turning = False
-        error = float(wrap_angle(math.atan2(target.y_m - y, target.x_m - x) - th))
+        error = float(_wrap(math.atan2(target.y_m - y, target.x_m - x) - th))
         if self._turning and abs(error) < p.turn_in_place_resume_rad:
             self._turning = False
         elif not self._turning and abs(error) > p.turn_in_place_error_rad:
