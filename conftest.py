@@ -49,6 +49,13 @@ def node_executable(package, executable):
     return path
 
 
+def _default_stop_signals():
+    # A test session started in the background of a non-interactive shell has
+    # SIGINT ignored, and that survives exec: give the node the default back.
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_DFL)
+
+
 class NodeProcess:
     """A node executable started in its own process, its log kept in a file."""
 
@@ -64,7 +71,7 @@ class NodeProcess:
             'w+', prefix=f'{package}-{executable}-', suffix='.log', delete=False)
         self.cmd = cmd
         self.proc = subprocess.Popen(cmd, stdout=self.log, stderr=subprocess.STDOUT,
-                                     env=dict(os.environ))
+                                     env=dict(os.environ), preexec_fn=_default_stop_signals)
 
     def output(self):
         self.log.flush()

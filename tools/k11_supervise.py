@@ -66,11 +66,20 @@ def exit_code_for_signal(signum):
 
 
 def _die_with_parent(parent_pid):
-    """A preexec_fn: SIGTERM when the parent dies; exit if it already has."""
+    """A preexec_fn: SIGTERM when the parent dies; exit if it already has.
+
+    It also gives the child the default disposition of the stop signals: a
+    runner started in the background of a non-interactive shell (CI, ``cmd &``)
+    has SIGINT ignored, and an ignored signal stays ignored across exec, so its
+    children would never hear the SIGINT that stops them.
+    """
     prctl = _PRCTL
     sigterm = int(signal.SIGTERM)
+    stop_signals = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
     def preexec():
+        for signum in stop_signals:
+            signal.signal(signum, signal.SIG_DFL)
         if prctl is not None:
             prctl(PR_SET_PDEATHSIG, sigterm, 0, 0, 0)
         if os.getppid() != parent_pid:

@@ -3,9 +3,11 @@ k11_sim:
   ros__parameters:
     seed: 1
     sensor_rate_hz: 20.0          # Hz; the paper's reported times step by 0.05 s
-    time_mode: lockstep           # lockstep | realtime | scaled
+    time_mode: lockstep           # blocks | lockstep | realtime | scaled
     time_scale: 10.0              # sim s per wall s in scaled mode
     lockstep_timeout_s: 0.5       # wall s to wait for the controller's command
+    command_timeout_s: 0.5        # sim s a command is held (motor controllers' CAN timeout)
+    max_wheel_accel_rad_s2: 4.0
     scenario_file: ""             # "" = nominal
     rover_parameters_file: ""     # "" = calibrated defaults
     initial_soc: -1.0             # -1 = from the scenario
