@@ -28,6 +28,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from k11_conversions import topics
 from k11_conversions.convert import seconds_to_time, sensors_to_msg
 from k11_conversions.mirrors import sensor_mirrors
+from k11_conversions.node_main import make_executor, spin_until_shutdown
 from k11_conversions.params import Param, ParameterError, declare_parameters
 from k11_core.faults import FaultInjection
 from k11_msgs.msg import Sensors, WheelCommand
@@ -312,7 +313,12 @@ def main(args=None) -> int:
             else:
                 node.trigger_activate()
         if code == 0:
-            rclpy.spin(node)
+            # The events executor driven by spin_once (k11_conversions.node_main):
+            # a third to half the CPU of rclpy.spin, and SIGTERM still ends it.
+            executor = make_executor()
+            executor.add_node(node)
+            spin_until_shutdown(executor)
+            why = 'shutdown (SIGTERM or SIGINT)'
     except ParameterError as exc:
         print(f'k11_hw bridge_node: {exc}', file=sys.stderr)
         code = 2

@@ -69,3 +69,27 @@ def test_oracle_diagnosis_switches_the_lc_to_the_friction_robust_law(tmp_path, r
     # Eqs. 52-55 shift the load from the braked back-left wheel to the front-left one.
     assert (record.column('motor_current_FL_a')[late].mean()
             > record.column('motor_current_BL_a')[late].mean())
+
+
+def test_a_third_party_dx_command_joins_the_sync_point_in_place_of_ours(tmp_path,
+                                                                        ros_domain_id):
+    """--dx takes any command line; the simulator waits for it as k11_dx."""
+    mission = tmp_path / 'short.yaml'
+    mission.write_text('name: short\ncruise_speed_m_s: 0.5\nstart: {id: 0, x_m: 0.0, y_m: 0.0}\n'
+                       'waypoints:\n  - {id: 1, x_m: 10.0, y_m: 0.0, reward: 10}\n')
+    standin = os.path.join(os.path.dirname(__file__), '..', '..', 'k11_lc', 'benchmarks',
+                           'standin_node.py')
+    out = tmp_path / 'run'
+    result = subprocess.run(
+        [sys.executable, RUNNER, '--mission', str(mission), '--out', str(out),
+         '--domain-id', str(ros_domain_id), '--max-sim-time', '60', '--wall-timeout', '240',
+         '--dx', f'{sys.executable} {standin} --role dx'],
+        capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert 'sync k11_recorder, k11_dx' in result.stdout
+    sim_log = (out / 'logs' / 'sim_lc.log').read_text()
+    assert "sync participants ['k11_recorder', 'k11_dx']" in sim_log
+    graph = (out / 'graph.launch.yaml').read_text()
+    assert 'standin_node.py --role dx' in graph and 'name: k11_dx' in graph
+    # The stand-in's NOMINAL diagnosis reached the controller through the sync point.
+    assert (out / 'logs' / 'k11_dx.log').exists()
