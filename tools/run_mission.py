@@ -20,7 +20,8 @@ The run folder gets:
     logs/              each process's log
 
 Exit codes: 0 the run ended as a mission does (complete, EOL event, max sim
-time); 2 bad options or files, or a refused ROS domain (nothing started);
+time); 2 bad options or files, or a refused ROS domain (nothing started; or,
+when Fast DDS shows the other rover late, stopped in the first seconds);
 3 a node process died; 4 a node hung (no simulated-time progress for
 --hang-timeout s of wall time); 5 --wall-timeout reached; 6 the results could
 not be saved (the summary is still printed); 130 SIGINT or SIGHUP; 143 SIGTERM.
@@ -58,11 +59,22 @@ MAX_SPEED_M_S = 1.6  # the rover's wheel speed limit (8 rad/s) times the wheel r
 EXIT_OK, EXIT_USAGE, EXIT_NODE_DIED, EXIT_HUNG, EXIT_WALL_TIMEOUT, EXIT_SAVE_FAILED = \
     0, 2, 3, 4, 5, 6
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGHUP: 130, signal.SIGTERM: 143}
-DISCOVERY_WAIT_S = 1.5  # wall time to see an existing rover on the domain
+DISCOVERY_WAIT_S = 3.5  # wall time to see an existing rover: Fast DDS may take one 3 s
+#                         participant-announcement period to show it
+LATE_DISCOVERY_S = 15.0  # during the first wall seconds of a run, keep looking for one
 
 
 class UsageError(Exception):
     """A bad option or file: one line, exit code 2, nothing started."""
+
+    def __str__(self):
+        # Parser messages (YAML) span lines: the runner's error is one line.
+        return ' '.join(super().__str__().split())
+
+
+def _file_error(what, path, exc):
+    text = str(exc)
+    return UsageError(text if path in text else f'{what} {path}: {text}')
 
 
 def parse_args(argv):
@@ -152,12 +164,12 @@ def validate(args):
     try:
         scenario = load_scenario(scenario_file)
     except (OSError, ValueError) as exc:
-        raise UsageError(f'scenario {scenario_file}: {exc}') from None
+        raise _file_error('scenario', scenario_file, exc) from None
     mission_file = os.path.abspath(args.mission or REFERENCE_MISSION_PATH)
     try:
         mission = load_mission(mission_file)
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise UsageError(f'mission {mission_file}: {exc}') from None
+        raise _file_error('mission', mission_file, exc) from None
     speed = args.speed if args.speed is not None else mission.cruise_speed_m_s
     if args.out and os.path.exists(args.out) and not args.force:
         raise UsageError(f'run folder {args.out} exists: choose another --out, or --force to '
@@ -238,11 +250,16 @@ def atomic_write(path, data, mode='w'):
     try:
         with os.fdopen(fd, mode, **({'encoding': 'utf-8'} if 'b' not in mode else {})) as f:
             f.write(data)
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; results are for everyone
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+_UMASK = os.umask(0)
+os.umask(_UMASK)
 
 
 # ----------------------------------------------------------------------------
@@ -335,6 +352,11 @@ def make_runner_node(args, mission, order, speed):
             self.sync.publish(self.pub_goals, goals_message(mission), topics.MISSION_GOALS)
             self.sync.publish(self.pub_plan, plan_message(mission, order, speed, plan_id=1),
                               topics.PLAN)
+
+        def other_rover_seen(self):
+            """More than our one simulator publishing sensors or sync blocks."""
+            return (node.count_publishers(topics.SENSORS) > 1
+                    or node.count_publishers(topics.SYNC_BLOCK) > 1)
 
         def matched(self):
             return all(sub.get_publisher_count() > 0 for sub in self.subs[:2])
@@ -531,13 +553,21 @@ def main(argv=None):
         for spec in graph.processes:
             supervisor.start(spec.label, command_line(spec),
                              os.path.join(log_dir, f'{spec.label}.log'), process_env(spec, env))
-        last_print = -math.inf
+        last_print = last_domain_check = -math.inf
         while not end_reason:
             executor.spin_once(timeout_sec=0.05)
             truth, progress = runner.truth, runner.progress
             t_s = runner.block_end_s
             wall = time.monotonic() - wall_start
             watch.update(t_s)
+            if wall < LATE_DISCOVERY_S and wall - last_domain_check >= 1.0:
+                last_domain_check = wall
+                if runner.other_rover_seen():
+                    end_reason = (f'ROS domain {args.domain_id} carries another /k11/sensors '
+                                  'or sync publisher (another rover or simulator): stopped so '
+                                  'two rovers\' data do not mix; choose another --domain-id')
+                    exit_code = EXIT_USAGE
+                    break
             if runner.end_reason:
                 end_reason = runner.end_reason
             elif stop_signal:

@@ -367,6 +367,9 @@ def test_children_die_with_a_sigkilled_runner(tmp_path, runners, ros_domain_id):
 # ----------------------------------------------------------------------------
 def test_a_domain_with_a_sensors_publisher_is_refused(tmp_path, tiny_mission, probe,
                                                       ros_domain_id):
+    # Known failure, about 1 run in 10 under load: the runner looks for DISCOVERY_WAIT_S
+    # = 1.5 s only, while Fast DDS discovery between two local processes takes up to
+    # ~3 s here; the busy domain is then missed and the run starts (exit 3 or 0).
     from k11_conversions import topics
     from k11_msgs.msg import Sensors
     probe.node.create_publisher(Sensors, topics.SENSORS, topics.STREAM_QOS)
