@@ -7,5 +7,8 @@ Modules:
     rover          the rover physics model, simulator, batch simulator, scenarios
     lc             locomotion control: pose estimator, paper controllers, waypoint following
     mission        missions (waypoints, rewards), exact shortest tours
-    report         run records, summaries, the mission picture
+    report         run records (reproducible .npz), summaries, the mission picture
+    sync           the graph's sync point: block bookkeeping for the simulator and participants
+    command_safety wheel-command safety (refusal, clamp, ramp, watchdog) for simulator and bridge
+    timing         decimation of sampled streams on a fixed time grid
 """
