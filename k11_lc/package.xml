@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>k11_core</exec_depend>
   <exec_depend>k11_msgs</exec_depend>
+  <exec_depend>k11_conversions</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
 

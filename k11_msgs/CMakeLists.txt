@@ -2,7 +2,6 @@ cmake_minimum_required(VERSION 3.8)
 project(k11_msgs)
 
 find_package(ament_cmake REQUIRED)
-find_package(ament_cmake_python REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
@@ -28,9 +27,6 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/ClearFaults.srv"
   DEPENDENCIES builtin_interfaces std_msgs
 )
-
-# ROS-side glue shared by the nodes: topic names, QoS, message <-> k11_core conversions.
-ament_python_install_package(k11_conversions PACKAGE_DIR python/k11_conversions)
 
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()

@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>k11_core</exec_depend>
   <exec_depend>k11_msgs</exec_depend>
+  <exec_depend>k11_conversions</exec_depend>
   <exec_depend>k11_lc</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -18,6 +18,17 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
 log() { [ "${K11_SETUP_QUIET:-0}" = 1 ] || echo "[setup] $*" >&2; }
 
+# One setup at a time per checkout: two ./k11 commands started together would
+# both pip-install into .venv and colcon-build into the same install/ (seen to
+# fail on rosidl symlinks). The second waits here, then finds nothing to do.
+if command -v flock >/dev/null 2>&1; then
+  exec 9>"$K11_ROOT/.k11-setup.lock"
+  if ! flock -n 9; then
+    log "another setup of this checkout is running; waiting for it"
+    flock 9
+  fi
+fi
+
 pick_python() {
   local candidate
   for candidate in "${K11_PYTHON:-}" python3 python3.12 python3.11 python3.10; do
@@ -80,7 +91,7 @@ if [ "$(cat "$STAMP" 2>/dev/null)" != "$REQ_HASH" ]; then
 fi
 
 # --- 3. colcon build --------------------------------------------------------------
-PACKAGES=(src/k11_core k11_msgs)
+PACKAGES=(src/k11_core k11_msgs k11_conversions)
 for pkg in k11_sim k11_hw k11_dx k11_px k11_dm k11_lc; do
   # K11_SKIP_PACKAGES="k11_hw ..." leaves a package under construction out.
   case " ${K11_SKIP_PACKAGES:-} " in *" $pkg "*) continue;; esac

@@ -11,9 +11,9 @@ predictor:
 """
 from .batch import BatchSimulator
 from .model import EolEvent, RoverModel, TruthState
-from .params import RoverParameters
+from .params import RoverParameters, load_rover_parameters
 from .scenario import Scenario, load_scenario, straight_command
 from .simulator import RunResult, Simulator
 
-__all__ = ['RoverParameters', 'RoverModel', 'Simulator', 'TruthState', 'EolEvent',
+__all__ = ['RoverParameters', 'load_rover_parameters', 'RoverModel', 'Simulator', 'TruthState', 'EolEvent',
            'BatchSimulator', 'load_scenario', 'Scenario', 'RunResult', 'straight_command']

@@ -291,3 +291,22 @@ def _is_np_number(value: Any) -> bool:
     except ImportError:  # pragma: no cover
         return False
     return isinstance(value, (np.integer, np.floating)) and not isinstance(value, np.bool_)
+
+
+def load_rover_parameters(path: str, base: 'RoverParameters' = None) -> 'RoverParameters':
+    """``base`` (default: the calibrated defaults) with the overrides of a YAML
+    file on top; '' = no file.
+
+    Raises ValueError (one line naming the file and the bad key) for a file that
+    cannot be read, is not a mapping, names an unknown parameter or gives a bad
+    value.
+    """
+    from ..yamlfile import load_mapping
+    base = base if base is not None else RoverParameters.default()
+    if not path:
+        return base
+    mapping = load_mapping(path, 'rover_parameters_file')
+    try:
+        return base.with_overrides(mapping)
+    except ValueError as exc:
+        raise ValueError(f"rover_parameters_file '{path}': {exc}") from None

@@ -9,7 +9,6 @@ file sets a key the node does not have (ROS would silently ignore it).
 from dataclasses import dataclass
 from typing import Any, Dict, Optional, Sequence, Tuple
 
-import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 # Parameters every rclpy node has on its own.
@@ -83,25 +82,3 @@ def parameter_table_markdown(table: Sequence[Param]) -> str:
         rows.append(f'| `{p.name}` | `{p.default!r}` | {p.description}.{rng}{ch} |')
     return '\n'.join(rows)
 
-
-def load_rover_parameters(path: str, base=None):
-    """RoverParameters: ``base`` (default: the calibrated defaults) with the
-    overrides of a YAML file on top ('' = no file).
-
-    Raises ParameterError naming the file and the bad key.
-    """
-    from k11_core.rover import RoverParameters
-    base = base if base is not None else RoverParameters.default()
-    if not path:
-        return base
-    try:
-        with open(path, encoding='utf-8') as handle:
-            mapping = yaml.safe_load(handle) or {}
-    except (OSError, yaml.YAMLError) as exc:
-        raise ParameterError(f"rover_parameters_file '{path}': {exc}") from exc
-    if not isinstance(mapping, dict):
-        raise ParameterError(f"rover_parameters_file '{path}': expected a mapping of overrides")
-    try:
-        return base.with_overrides(mapping)
-    except ValueError as exc:
-        raise ParameterError(f"rover_parameters_file '{path}': {exc}") from exc
