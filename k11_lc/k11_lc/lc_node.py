@@ -19,8 +19,8 @@ from k11_conversions import topics
 from k11_conversions.convert import msg_to_sensors, seconds_to_time, wheel_command_msg
 from k11_conversions.mirrors import odometry_msg
 from k11_conversions.node_main import quiet_publisher, quiet_subscription, run_node
-from k11_conversions.params import (Param, declare_parameters,
-                                    load_rover_parameters)
+from k11_conversions.params import Param, ParameterError, declare_parameters
+from k11_core.rover import load_rover_parameters
 from k11_core.lc import (FollowerParams, LocomotionController, PlanWaypoint,
                          friction_multipliers_from_candidates)
 from k11_core.timing import PeriodicGate
@@ -63,7 +63,10 @@ class LcNode(Node):
         super().__init__('k11_lc')
         cfg = declare_parameters(self, PARAMETERS)
         self._cfg = cfg
-        rover = load_rover_parameters(cfg['rover_parameters_file'])
+        try:
+            rover = load_rover_parameters(cfg['rover_parameters_file'])
+        except ValueError as exc:
+            raise ParameterError(str(exc)) from None
         follower = FollowerParams(arrival_radius_m=cfg['arrival_radius_m'],
                                   heading_gain_m_s_per_rad=cfg['heading_gain_m_s_per_rad'],
                                   stale_timeout_s=cfg['stale_timeout_s'])

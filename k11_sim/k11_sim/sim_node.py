@@ -33,12 +33,11 @@ from k11_conversions.convert import (seconds_to_time, sensors_batch_msg, sensors
                                      time_to_seconds, truth_to_msg)
 from k11_conversions.mirrors import odometry_msg, sensor_mirrors
 from k11_conversions.node_main import quiet_publisher, quiet_subscription, run_node
-from k11_conversions.params import (Param, ParameterError, declare_parameters,
-                                    load_rover_parameters)
+from k11_conversions.params import Param, ParameterError, declare_parameters
 from k11_conversions.sync import counts_fields
 from k11_core.command_safety import CommandSafety, SafetyLimits
 from k11_core.faults import FaultInjection, Progression
-from k11_core.rover import Simulator, load_scenario
+from k11_core.rover import Simulator, load_rover_parameters, load_scenario
 from k11_core.sync import DEFAULT_BLOCK_PERIOD_S, BlockCoordinator, block_end_s
 from k11_core.timing import PeriodicGate
 from k11_msgs.msg import GroundTruth, Sensors, SensorsBatch, SyncAck, SyncBlock, WheelCommand
@@ -117,8 +116,11 @@ class SimNode(Node):
             except (OSError, ValueError) as exc:
                 raise ParameterError(f"scenario_file '{cfg['scenario_file']}': {exc}") from exc
         # A scenario may carry parameter overrides of its own; the file goes on top.
-        rover = load_rover_parameters(cfg['rover_parameters_file'],
-                                      scenario.parameters if scenario is not None else None)
+        try:
+            rover = load_rover_parameters(cfg['rover_parameters_file'],
+                                          scenario.parameters if scenario is not None else None)
+        except ValueError as exc:
+            raise ParameterError(str(exc)) from None
         self._rover = rover
         seed = cfg['seed'] if cfg['seed'] >= 0 else (scenario.seed if scenario else 1)
         initial_soc = cfg['initial_soc']
