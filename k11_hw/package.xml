@@ -14,6 +14,9 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-can</exec_depend>
+  <exec_depend>python3-cantools</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
