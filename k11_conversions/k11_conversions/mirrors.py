@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from typing import List, Optional, Sequence
 
 import numpy as np
-from k11_core.types import SensorReading
+from k11_core.types import STRING_SLICES, SensorReading
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSatFix, NavSatStatus
 
@@ -31,10 +31,8 @@ def sensor_mirrors(reading: SensorReading, encoder_counts_per_rev: float,
     """The sensor_msgs views of one reading. ``string_current_a`` (discharge
     positive) and ``string_soc`` are known in simulation only; NaN otherwise."""
     stamp = seconds_to_time(reading.stamp_s)
-    per_string = len(reading.cell_voltage_v) // 2
     batteries = []
-    for k in range(2):
-        cells = slice(k * per_string, (k + 1) * per_string)
+    for k, cells in enumerate(STRING_SLICES):
         msg = BatteryState()
         msg.header.stamp, msg.header.frame_id = stamp, 'base_link'
         msg.voltage = float(np.sum(reading.cell_voltage_v[cells]))

@@ -13,9 +13,18 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-from .faults import N_CELLS, SENSOR_CHANNELS, WHEELS
+from .faults import CELLS_PER_STRING, N_CELLS, N_STRINGS, SENSOR_CHANNELS, WHEELS
 
 N_WHEELS = len(WHEELS)
+STRING_SLICES: Tuple[slice, ...] = tuple(slice(k * CELLS_PER_STRING, (k + 1) * CELLS_PER_STRING)
+                                         for k in range(N_STRINGS))
+"""Cells of string A (01-12) and string B (13-24) in any per-cell array of 24."""
+
+
+def per_string_mean(per_cell) -> Tuple[float, ...]:
+    """Mean of a per-cell array (24 values) over each string: (string A, string B)."""
+    values = np.asarray(per_cell, dtype=float)
+    return tuple(float(np.mean(values[s])) for s in STRING_SLICES)
 
 
 def _nan(n: int) -> np.ndarray:
