@@ -8,10 +8,11 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    package_data={package_name: ['data/*/*.yaml']},
+    # data/fault_catalogue.yaml beside the module too: fault_catalogue_data.catalogue_path().
+    package_data={package_name: ['data/*.yaml', 'data/*/*.yaml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name, ['package.xml', 'k11_core/data/fault_catalogue.yaml']),
         ('share/' + package_name + '/scenarios', glob('k11_core/data/scenarios/*.yaml')),
         ('share/' + package_name + '/missions', glob('k11_core/data/missions/*.yaml')),
     ],
