@@ -90,7 +90,19 @@ PARAMETERS = (
     Param('autostart', True, 'main(): configure and activate at start'),
 )
 _NODE_ONLY = ('diagnostics_rate_hz', 'mirror_rate_hz', 'encoder_counts_per_rev', 'autostart')
-CELL_CAPACITY_AH = 2.2  # the 18650 cells of paper 3.1
+_CELL_CAPACITY_AH = None
+
+
+def cell_capacity_ah() -> float:
+    """One cell's capacity for the BatteryState mirrors, Ah: the rover model's
+    ``RoverParameters.default().cell_cmax_c / 3600`` (as k11_sim's mirrors), not a literal."""
+    global _CELL_CAPACITY_AH
+    if _CELL_CAPACITY_AH is None:
+        from k11_core.rover import RoverParameters  # when first used, like the encoder's
+        _CELL_CAPACITY_AH = RoverParameters.default().cell_cmax_c / 3600.0
+    return _CELL_CAPACITY_AH
+
+
 # After the zero set-points and before closing the bus: time for an interface with its
 # own transmit queue (USB adapters) to send them (4 frames take < 1 ms at 500 kbit/s).
 STOP_DRAIN_S = 0.05
@@ -214,7 +226,7 @@ class BridgeNode(LifecycleNode):
         the hardware has no ground truth, so no odometry truth and no battery current)."""
         now = self._now_s()
         reading = dataclasses.replace(self.core.sample(fault_time_s=now), stamp_s=now)
-        mirrors = sensor_mirrors(reading, self._counts_per_rev, CELL_CAPACITY_AH)
+        mirrors = sensor_mirrors(reading, self._counts_per_rev, cell_capacity_ah())
         for pub, msg in zip(self._mirrors['battery'], mirrors.batteries):
             pub.publish(msg)
         self._mirrors['imu'].publish(mirrors.imu)

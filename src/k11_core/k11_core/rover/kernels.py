@@ -26,21 +26,25 @@ import math
 
 import numpy as np
 
-from .layout import (C_ACC, C_ALT, C_ENC, C_GYRO, C_IBUS, C_IMOT, C_LAT, C_LON, C_MAG, C_TCELL,
-                     C_TMOT, C_VCELL, C_WSPD, CPS, E_CAPF, E_ETA, E_GPL, E_IPL, E_MODE, E_MUF,
-                     E_RFAC, EV_BMS, EV_EOD, EV_EOD_CELL, EV_OT, F_HEALTHY, F_KIND, F_MAG, F_ON,
-                     F_PROG, F_RATE, F_TGT, GROUP_OF_CHANNEL, K_CAPACITY, K_CHARGE, K_DISABLED,
-                     K_DRIVER, K_FRICTION, K_PACK_CAPACITY, K_PARASITIC, K_RHEOSTAT, K_ZERO_CMD,
-                     L_AXLE, L_BATT, L_CTRL, L_CU, L_GEAR, L_PAR, L_ROLL, L_ROT, L_SLIP, L_STR, NC,
-                     NCH, NE, NG, NW, P_BMS, P_CB0, P_CB1, P_CB2, P_CB3, P_CCP, P_CD, P_CMAX,
+from .layout import (BK_ACP, BK_ACS, BK_GCP, BK_GCS, BK_IP, BK_RCP, BK_RS, CPS, C_ACC, C_ALT,
+                     C_ENC, C_GYRO, C_IBUS, C_IMOT, C_LAT, C_LON, C_MAG, C_TCELL, C_TMOT, C_VCELL,
+                     C_WSPD, EV_BMS, EV_EOD, EV_EOD_CELL, EV_OT, E_CAPF, E_ETA, E_GPL, E_IPL,
+                     E_MODE, E_MUF, E_RFAC, F_HEALTHY, F_KIND, F_MAG, F_ON, F_PROG, F_RATE, F_TGT,
+                     GROUP_OF_CHANNEL, K_CAPACITY, K_CHARGE, K_DISABLED, K_DRIVER, K_FRICTION,
+                     K_PACK_CAPACITY, K_PARASITIC, K_RHEOSTAT, K_ZERO_CMD, L_AXLE, L_BATT, L_CTRL,
+                     L_CU, L_GEAR, L_PAR, L_ROLL, L_ROT, L_SLIP, L_STR, NBK, NC, NCH, NE, NG, NW,
+                     NWK, P_BMS, P_BMSDLY, P_CB0, P_CB1, P_CB2, P_CB3, P_CCP, P_CD, P_CMAX,
                      P_COSG, P_CS, P_CSF, P_D, P_EPS, P_ETA, P_HA, P_HAC, P_HCP, P_HCS, P_HD,
-                     P_J, P_JM, P_JT, P_KD, P_KI, P_KP, P_KRR, P_KT, P_KW, P_L, P_M, P_MUF,
-                     P_MUGR, P_MUS, P_PQ, P_QMAX, P_R, P_RCP0, P_RCP1, P_RCP2, P_RP, P_RS,
-                     P_RSTR, P_RW, P_ILIM, P_BMSDLY, S_BMST, P_TA, P_TF0, P_TLIM, P_TRR0, P_VEOD, S_BMS, S_CAPF, S_EI,
-                     S_I, S_IBUS, S_IBW, S_IPL, S_ISTR, S_OM, S_OMDOT, S_PHI, S_QB, S_QCP,
-                     S_QCS, S_T, S_TB, S_TD, S_TH, S_TS, S_V, S_VBUS, S_VCELL, S_VDOT, S_VW,
-                     S_W, S_X, S_Y, SV_ALT0, SV_CPR, SV_DECL, SV_G, SV_HALF_L, SV_INCL,
-                     SV_LAT0, SV_LON0, SV_MAG, SV_PER, SV_RE, SV_RES, SV_SIG)
+                     P_ILIM, P_J, P_JM, P_JT, P_KD, P_KI, P_KP, P_KRR, P_KT, P_KW, P_L, P_M,
+                     P_MUF, P_MUGR, P_MUS, P_PQ, P_QMAX, P_R, P_RCP0, P_RCP1, P_RCP2, P_RP, P_RS,
+                     P_RSTR, P_RW, P_TA, P_TF0, P_TLIM, P_TRR0, P_VEOD, SST_DUE, SST_HELD,
+                     SST_LAST, STOP_BMS, STOP_EOD, STOP_OT_BIT0, SV_ALT0, SV_CPR, SV_DECL, SV_G,
+                     SV_HALF_L, SV_INCL, SV_LAT0, SV_LON0, SV_MAG, SV_PER, SV_RE, SV_RES, SV_SIG,
+                     S_BMS, S_BMST, S_CAPF, S_EI, S_I, S_IBUS, S_IBW, S_IPL, S_ISTR, S_OM,
+                     S_OMDOT, S_PHI, S_QB, S_QCP, S_QCS, S_T, S_TB, S_TD, S_TH, S_TS, S_V, S_VBUS,
+                     S_VCELL, S_VDOT, S_VW, S_W, S_X, S_Y, WK_ALPHA, WK_BETA, WK_C0, WK_C1,
+                     WK_DELTA, WK_DSGN, WK_G, WK_OMEGA, WK_POWERED, WK_SAT, WK_SGN, WK_TD0, WK_U,
+                     WK_V0, WK_VMIN0)
 
 try:  # pragma: no cover - exercised by whichever environment runs the tests
     import numba
@@ -56,8 +60,6 @@ except ImportError:  # pragma: no cover
     HAVE_NUMBA = False
 
 TOL_T = 1e-9          # time comparisons (fault onsets, sensor periods)
-NWK = 64              # scratch size of one mechanical sub-step
-NBK = 10 * NC         # scratch size of one battery step
 
 G_CH = GROUP_OF_CHANNEL
 
@@ -209,13 +211,13 @@ def battery_step(x, pv, eff, H, p_load, bk, led):
         else:
             a_s1 += a_k
             b_s1 += b_k
-        bk[c] = acp
-        bk[NC + c] = gcp
-        bk[2 * NC + c] = acs
-        bk[3 * NC + c] = gcs
-        bk[4 * NC + c] = ip
-        bk[5 * NC + c] = rcp
-        bk[6 * NC + c] = rs
+        bk[BK_ACP + c] = acp
+        bk[BK_GCP + c] = gcp
+        bk[BK_ACS + c] = acs
+        bk[BK_GCS + c] = gcs
+        bk[BK_IP + c] = ip
+        bk[BK_RCP + c] = rcp
+        bk[BK_RS + c] = rs
     # parallel strings on the bus: Thevenin equivalent, then the load
     rstr = pv[P_RSTR]
     g0 = 1.0 / (b_s0 + rstr)
@@ -242,10 +244,10 @@ def battery_step(x, pv, eff, H, p_load, bk, led):
     decay = math.exp(-H * pv[P_HAC] / pv[P_JT])
     for c in range(NC):
         i_c = i_s0 if c < CPS else i_s1
-        ib = i_c + bk[4 * NC + c]                                         # eq. 22
+        ib = i_c + bk[BK_IP + c]                                          # eq. 22
         x[S_QB + c] -= ib * H                                             # eq. 25
-        qcp = x[S_QCP + c] * bk[c] + ib * bk[NC + c]                      # eqs. 23, 26
-        qcs = x[S_QCS + c] * bk[2 * NC + c] + ib * bk[3 * NC + c]         # eqs. 24, 27
+        qcp = x[S_QCP + c] * bk[BK_ACP + c] + ib * bk[BK_GCP + c]         # eqs. 23, 26
+        qcs = x[S_QCS + c] * bk[BK_ACS + c] + ib * bk[BK_GCS + c]         # eqs. 24, 27
         x[S_QCP + c] = qcp
         x[S_QCS + c] = qcs
         v_new = cell_voltage(x, pv, eff, c)
@@ -254,7 +256,7 @@ def battery_step(x, pv, eff, H, p_load, bk, led):
         # eq. 28 in progpy form: Joule heat of Rs and Rcp, loss to ambient, exact
         vcp = qcp / ccp
         vcs = qcs / csf
-        heat = pv[P_HCS] * vcs * vcs / bk[6 * NC + c] + pv[P_HCP] * vcp * vcp / bk[5 * NC + c]
+        heat = pv[P_HCS] * vcs * vcs / bk[BK_RS + c] + pv[P_HCP] * vcp * vcp / bk[BK_RCP + c]
         t_inf = ta + heat / pv[P_HAC]
         x[S_TB + c] = t_inf + (x[S_TB + c] - t_inf) * decay
     led[L_BATT] += e_out
@@ -297,22 +299,21 @@ def mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led):
     ilim = pv[P_ILIM]
     v_o = x[S_V]
     om_o = x[S_OM]
-    # wk layout: 0 alpha, 4 beta, 8 delta, 12 c0, 16 c1, 20 V0, 24 G, 28 u, 32 sat (0 free,
-    #            +-1 voltage at +-V_B, +-2 current at +-limit), 36 powered,
-    #            40 s0, 44 s1, 48 omega_new (52-56: values at the battery step start, events)
+    # wk: the WK_* blocks of layout (alpha, beta, delta, c0, c1, V0, G, u, sat, powered,
+    #     smooth sign and its derivative, omega_new; WK_TD0, WK_VMIN0 belong to advance)
     for w in range(NW):
         mode = eff[E_MODE + w]
         powered = powered_bus and mode < 0.5 or powered_bus and mode > 1.5
-        wk[36 + w] = 1.0 if powered else 0.0
-        wk[28 + w] = cmd[w] if mode < 0.5 else 0.0
-        wk[32 + w] = 0.0
+        wk[WK_POWERED + w] = 1.0 if powered else 0.0
+        wk[WK_U + w] = cmd[w] if mode < 0.5 else 0.0
+        wk[WK_SAT + w] = 0.0
         ow = x[S_W + w]
         q = math.sqrt(ow * ow + eps * eps)
-        wk[40 + w] = ow / q                       # smooth sign(omega)
-        wk[44 + w] = eps * eps / (q * q * q)      # its derivative
-        u = wk[28 + w]
-        wk[20 + w] = kp * u + ki * (x[S_EI + w] + h * u) + kd * ow / h
-        wk[24 + w] = kp + ki * h + kd / h
+        wk[WK_SGN + w] = ow / q                       # smooth sign(omega)
+        wk[WK_DSGN + w] = eps * eps / (q * q * q)     # its derivative
+        u = wk[WK_U + w]
+        wk[WK_V0 + w] = kp * u + ki * (x[S_EI + w] + h * u) + kd * ow / h
+        wk[WK_G + w] = kp + ki * h + kd / h
     sgn_side = (1.0, -1.0, 1.0, -1.0)
     v = v_o
     om = om_o
@@ -325,12 +326,12 @@ def mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led):
         ssd = 0.0
         for w in range(NW):
             ow = x[S_W + w]
-            sat = wk[32 + w]
-            if wk[36 + w] > 0.5:
+            sat = wk[WK_SAT + w]
+            if wk[WK_POWERED + w] > 0.5:
                 den_e = ind / h + res
                 if sat == 0.0:
-                    v0 = wk[20 + w]
-                    gg = wk[24 + w]
+                    v0 = wk[WK_V0 + w]
+                    gg = wk[WK_G + w]
                     c0 = (ind * x[S_I + w] / h + v0) / den_e
                     c1 = (gg + kw) / den_e
                 elif abs(sat) < 1.5:                     # voltage saturated at +-V_B
@@ -343,16 +344,16 @@ def mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led):
             else:
                 c0 = 0.0
                 c1 = 0.0
-            wk[12 + w] = c0
-            wk[16 + w] = c1
+            wk[WK_C0 + w] = c0
+            wk[WK_C1 + w] = c1
             cv = eff[E_MUF + w] + krr
-            den = jm / h + kt * c1 + t0 * wk[44 + w] + cv + mus * r * r
-            al = (jm * ow / h + kt * c0 - t0 * (wk[40 + w] - wk[44 + w] * ow)) / den
+            den = jm / h + kt * c1 + t0 * wk[WK_DSGN + w] + cv + mus * r * r
+            al = (jm * ow / h + kt * c0 - t0 * (wk[WK_SGN + w] - wk[WK_DSGN + w] * ow)) / den
             be = r * mus / den
             de = sgn_side[w] * r * mugr * cd / den
-            wk[w] = al
-            wk[4 + w] = be
-            wk[8 + w] = de
+            wk[WK_ALPHA + w] = al
+            wk[WK_BETA + w] = be
+            wk[WK_DELTA + w] = de
             sa += al
             sb += be
             sdl += de
@@ -372,24 +373,24 @@ def mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led):
         om = (a11 * b2 - a21 * b1) / det
         changed = False
         for w in range(NW):
-            ow_new = wk[w] + wk[4 + w] * v + wk[8 + w] * om
-            wk[48 + w] = ow_new
-            sat = wk[32 + w]
-            if wk[36 + w] > 0.5 and abs(sat) != 1.0:
-                i_try = wk[12 + w] - wk[16 + w] * ow_new
+            ow_new = wk[WK_ALPHA + w] + wk[WK_BETA + w] * v + wk[WK_DELTA + w] * om
+            wk[WK_OMEGA + w] = ow_new
+            sat = wk[WK_SAT + w]
+            if wk[WK_POWERED + w] > 0.5 and abs(sat) != 1.0:
+                i_try = wk[WK_C0 + w] - wk[WK_C1 + w] * ow_new
                 if sat == 0.0:
-                    volt = wk[20 + w] - wk[24 + w] * ow_new
+                    volt = wk[WK_V0 + w] - wk[WK_G + w] * ow_new
                     if abs(i_try) > ilim:
-                        wk[32 + w] = 2.0 if i_try > 0.0 else -2.0
+                        wk[WK_SAT + w] = 2.0 if i_try > 0.0 else -2.0
                         changed = True
                         continue
                 else:
                     volt = i_try * (ind / h + res) - ind * x[S_I + w] / h + kw * ow_new
                 if volt > vmax:
-                    wk[32 + w] = 1.0
+                    wk[WK_SAT + w] = 1.0
                     changed = True
                 elif volt < -vmax:
-                    wk[32 + w] = -1.0
+                    wk[WK_SAT + w] = -1.0
                     changed = True
         if not changed:
             break
@@ -403,13 +404,13 @@ def mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led):
     rot = 4.0 * d * d * mugr * om * om
     for w in range(NW):
         ow_o = x[S_W + w]
-        ow = wk[48 + w]
-        i_new = wk[12 + w] - wk[16 + w] * ow
-        if wk[36 + w] > 0.5:
-            sat = wk[32 + w]
+        ow = wk[WK_OMEGA + w]
+        i_new = wk[WK_C0 + w] - wk[WK_C1 + w] * ow
+        if wk[WK_POWERED + w] > 0.5:
+            sat = wk[WK_SAT + w]
             if sat == 0.0:
-                volt = wk[20 + w] - wk[24 + w] * ow
-                x[S_EI + w] += h * (wk[28 + w] - ow)       # conditional integration (anti-windup)
+                volt = wk[WK_V0 + w] - wk[WK_G + w] * ow
+                x[S_EI + w] += h * (wk[WK_U + w] - ow)   # conditional integration (anti-windup)
             elif abs(sat) < 1.5:
                 volt = sat * vmax
             else:
@@ -427,7 +428,7 @@ def mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led):
         led[L_CTRL] += (p_in - p_el) * h
         led[L_CU] += i_new * i_new * res * h
         led[L_GEAR] += (kw - kt) * i_new * ow * h
-        ts = t0 * (wk[40 + w] + wk[44 + w] * (ow - ow_o))          # linearised smooth sign
+        ts = t0 * (wk[WK_SGN + w] + wk[WK_DSGN + w] * (ow - ow_o))   # linearised smooth sign
         if t0 > 0.0:
             led[L_AXLE] += (tf0 / t0 * ts + eff[E_MUF + w] * ow) * ow * h
             led[L_ROLL] += (trr0 / t0 * ts + krr * ow) * ow * h
@@ -467,8 +468,8 @@ def mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led):
 @njit
 def check_events(x, pv, ev, wk, t0, H):
     """First crossings of eqs. 41-45 and of the BMS cut-off. The crossing time is
-    interpolated linearly within the battery step (wk[52:57] holds the values at its
-    start: 4 winding temperatures, then the lowest cell voltage)."""
+    interpolated linearly within the battery step (wk holds the values at its start:
+    the 4 winding temperatures at WK_TD0, the lowest cell voltage at WK_VMIN0)."""
     vmin = 1e9
     cmin = 0
     for c in range(NC):
@@ -477,7 +478,7 @@ def check_events(x, pv, ev, wk, t0, H):
             cmin = c
     veod = pv[P_VEOD]
     if math.isnan(ev[EV_EOD]) and vmin < veod:
-        v_prev = wk[56]
+        v_prev = wk[WK_VMIN0]
         frac = 1.0
         if v_prev > veod and v_prev > vmin:
             frac = (v_prev - veod) / (v_prev - vmin)
@@ -487,7 +488,7 @@ def check_events(x, pv, ev, wk, t0, H):
     for w in range(NW):
         td = x[S_TD + w]
         if math.isnan(ev[EV_OT + w]) and td > tlim:
-            td_prev = wk[52 + w]
+            td_prev = wk[WK_TD0 + w]
             frac = 1.0
             if td_prev < tlim and td > td_prev:
                 frac = (tlim - td_prev) / (td - td_prev)
@@ -506,12 +507,12 @@ def check_events(x, pv, ev, wk, t0, H):
 @njit
 def stop_hit(ev, stop_mask):
     """True when an event selected by stop_mask has fired."""
-    if (stop_mask & 1) and not math.isnan(ev[EV_EOD]):
+    if (stop_mask & STOP_EOD) and not math.isnan(ev[EV_EOD]):
         return True
     for w in range(NW):
-        if (stop_mask >> (1 + w)) & 1 and not math.isnan(ev[EV_OT + w]):
+        if (stop_mask >> (STOP_OT_BIT0 + w)) & 1 and not math.isnan(ev[EV_OT + w]):
             return True
-    if (stop_mask & 32) and not math.isnan(ev[EV_BMS]):
+    if (stop_mask & STOP_BMS) and not math.isnan(ev[EV_BMS]):
         return True
     return False
 
@@ -533,10 +534,10 @@ def advance(x, pv, ft, cmd, n_b, H, n_s, eff, ein, wk, bk, led, ev, stop_mask):
         for c in range(NC):
             if x[S_VCELL + c] < vmin:
                 vmin = x[S_VCELL + c]
-        wk[56] = vmin
+        wk[WK_VMIN0] = vmin
         for w in range(NW):
             ein[w] = 0.0
-            wk[52 + w] = x[S_TD + w]
+            wk[WK_TD0 + w] = x[S_TD + w]
         for _s in range(n_s):
             mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led)
         p_load = 0.0
@@ -589,21 +590,21 @@ def sense(x, sv, noise, sst, out):
     t = x[S_T]
     true_channels(x, sv, out)
     for g in range(NG):
-        last = sst[g]
+        last = sst[SST_LAST + g]
         if math.isnan(last) or t - last >= sv[SV_PER + g] - TOL_T:
-            sst[g] = t
-            sst[NG + NCH + g] = 1.0
+            sst[SST_LAST + g] = t
+            sst[SST_DUE + g] = 1.0
         else:
-            sst[NG + NCH + g] = 0.0
+            sst[SST_DUE + g] = 0.0
     for k in range(NCH):
         g = G_CH[k]
-        if sst[NG + NCH + g] > 0.5:
+        if sst[SST_DUE + g] > 0.5:
             val = out[k] + sv[SV_SIG + g] * noise[k]
             q = sv[SV_RES + g]
             if q > 0.0:
                 val = q * math.floor(val / q + 0.5)
-            sst[NG + k] = val
-        out[k] = sst[NG + k]
+            sst[SST_HELD + k] = val
+        out[k] = sst[SST_HELD + k]
 
 
 # ----------------------------------------------------------------- bulk runs
@@ -614,8 +615,8 @@ def run(x, pv, ft, cmd, n_b, H, n_s, led, ev, stop_mask, sv, sst, noise, sens_ou
     (sens_out rows > 0) and record state elements trace_idx every trace_every steps."""
     eff = np.zeros(NE)
     ein = np.zeros(NW)
-    wk = np.zeros(64)
-    bk = np.zeros(10 * NC)
+    wk = np.zeros(NWK)
+    bk = np.zeros(NBK)
     n_sens = sens_out.shape[0]
     n_tr = trace_out.shape[0]
     done = 0
@@ -639,8 +640,8 @@ def batch_advance(X, PV, FT, CMD, n_b, H, n_s, LED, EV, stop_mask, active):
     """Advance every active rover (rows of X) by n_b battery steps of H."""
     eff = np.zeros(NE)
     ein = np.zeros(NW)
-    wk = np.zeros(64)
-    bk = np.zeros(10 * NC)
+    wk = np.zeros(NWK)
+    bk = np.zeros(NBK)
     n = X.shape[0]
     for j in range(n):
         if active[j]:

@@ -276,3 +276,58 @@ NL = len(LEDGER_NAMES)
 EV_EOD, EV_EOD_CELL, EV_OT, EV_BMS = 0, 1, 2, 6
 NEV = 7
 EVENT_NAMES = ('battery_eod',) + tuple(f'winding_overtemp:{w}' for w in WHEELS)
+
+
+# ------------------------------------------------------------ kernel scratch
+# Work arrays of the compiled kernels (``kernels``), allocated once by the callers
+# (RoverModel, Simulator, cell.py) and reused every step; each block is NW wheels
+# or NC cells wide. Nothing in them survives a battery step except the sensor
+# sample-and-hold state ``sst``.
+#
+# wk, one mechanical sub-step (mech_substep): per wheel w, with the sub-step's
+# unknowns v (body speed) and omega (yaw rate),
+#   omega_w,new = alpha + beta v + delta omega
+#   i_w = c0 - c1 omega_w,new            (winding current)
+#   V_w = V0 - G omega_w,new             (controller voltage while not saturated)
+WK_ALPHA = 0                # 4 alpha
+WK_BETA = WK_ALPHA + NW     # 4 beta
+WK_DELTA = WK_BETA + NW     # 4 delta
+WK_C0 = WK_DELTA + NW       # 4 c0
+WK_C1 = WK_C0 + NW          # 4 c1
+WK_V0 = WK_C1 + NW          # 4 V0
+WK_G = WK_V0 + NW           # 4 G
+WK_U = WK_G + NW            # 4 speed set-point in force, rad/s (0 unless mode normal)
+WK_SAT = WK_U + NW          # 4 saturation: 0 free, +-1 voltage at +-V_B, +-2 current at +-limit
+WK_POWERED = WK_SAT + NW    # 4 1.0 when the controller drives its motor
+WK_SGN = WK_POWERED + NW    # 4 smooth sign(omega_w) at the sub-step start
+WK_DSGN = WK_SGN + NW       # 4 its derivative d sign / d omega_w
+WK_OMEGA = WK_DSGN + NW     # 4 omega_w,new of the current saturation pass
+# ... and the values at the start of the battery step (advance), from which
+# check_events interpolates the crossing time:
+WK_TD0 = WK_OMEGA + NW      # 4 winding temperatures, degC
+WK_VMIN0 = WK_TD0 + NW      # 1 lowest cell terminal voltage, V
+NWK = 64                    # size of wk
+assert WK_VMIN0 < NWK
+
+# bk, one battery step (battery_step): per cell c, computed before the bus solve and
+# used by the exact update after it (the R_cp-C_cp and R_s-C_s pairs, eqs. 23-27).
+BK_ACP = 0                  # 24 exp(-H / tau_cp)
+BK_GCP = BK_ACP + NC        # 24 tau_cp (1 - exp(-H / tau_cp))
+BK_ACS = BK_GCP + NC        # 24 exp(-H / tau_s)
+BK_GCS = BK_ACS + NC        # 24 tau_s (1 - exp(-H / tau_s))
+BK_IP = BK_GCS + NC         # 24 current through R_p at the step start, A (eq. 21)
+BK_RCP = BK_IP + NC         # 24 R_cp, ohm (eq. 15, with the fault's resistance factor)
+BK_RS = BK_RCP + NC         # 24 R_s, ohm (with the fault's resistance factor)
+NBK = 10 * NC               # size of bk
+assert BK_RS + NC <= NBK
+
+# sst, the sensors' sample-and-hold state (sense), kept by the Simulator across steps.
+SST_LAST = 0                # NG time of the group's last sample, s (NaN: never)
+SST_HELD = SST_LAST + NG    # NCH value held per channel
+SST_DUE = SST_HELD + NCH    # NG 1.0 when the group samples at this instant
+NSST = SST_DUE + NG         # size of sst (= 2 NG + NCH)
+
+# stop_mask bits of advance / run / batch_advance (model.stop_mask builds them)
+STOP_EOD = 1                            # bit 0: battery end of discharge
+STOP_OT_BIT0 = 1                        # bit STOP_OT_BIT0 + w: winding over-temperature of w
+STOP_BMS = 1 << (STOP_OT_BIT0 + NW)     # bit 5: BMS cut-off
