@@ -4,8 +4,10 @@ A thin node over ``k11_core.lc.LocomotionController``: every /k11/sensors
 message goes through the core's ``step`` (pose estimation from sensors only,
 waypoint following, proportional or friction-robust control); the wheel command
 is published stamped with the sensor sample it answers (the simulator's
-lockstep mode waits for exactly that). Plans come from /k11/plan, the friction
-diagnosis from /k11/diagnosis. No estimation or control logic here.
+lockstep mode waits for exactly that). Plans come from /k11/plan
+(k11_conversions.plans), diagnoses from /k11/diagnosis (the latest per
+diagnoser, combined by k11_core.lc.DiagnosisBook into friction multipliers and
+excluded pose channels). No estimation, control or combination logic here.
 
 In the simulator's process (``k11_sim sim_lc``) the same node is handed each
 sample directly (``on_reading``) and returns the command, as rclcpp's
@@ -15,24 +17,28 @@ publishes its streams only while someone subscribes to them.
 import math
 
 import numpy as np
-from k11_conversions import topics
-from k11_conversions.convert import msg_to_sensors, seconds_to_time, wheel_command_msg
-from k11_conversions.mirrors import odometry_msg
-from k11_conversions.node_main import quiet_publisher, quiet_subscription, run_node
-from k11_conversions.params import Param, ParameterError, declare_parameters
-from k11_core.rover import load_rover_parameters
-from k11_core.lc import (FollowerParams, LocomotionController, PlanWaypoint,
-                         friction_multipliers_from_candidates)
-from k11_core.timing import PeriodicGate
-from k11_msgs.msg import (Diagnosis, MissionProgress, Sensors, VehicleState, WaypointList,
-                          WheelCommand)
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
+from k11_conversions import topics
+from k11_conversions.convert import (msg_to_sensors, seconds_to_time, time_to_seconds,
+                                     wheel_command_msg)
+from k11_conversions.mirrors import odometry_msg
+from k11_conversions.node_main import quiet_publisher, quiet_subscription, run_node
+from k11_conversions.params import Param, ParameterError, declare_parameters
+from k11_conversions.plans import msg_to_plan
+from k11_core.lc import (CONTROLLER_CHOICES, DiagnosisBook, FollowerParams, LocomotionController,
+                         parse_diagnosers)
+from k11_core.rover import load_rover_parameters
+from k11_core.timing import PeriodicGate
+from k11_msgs.msg import (Diagnosis, MissionProgress, Sensors, VehicleState, WaypointList,
+                          WheelCommand)
+
 PARAMETERS = (
-    Param('controller', 'auto', "Control law: 'auto' = friction-robust differential speed "
-          "(eqs. 52-57) when a friction fault is identified, else proportional (eqs. 46-51); "
-          "'proportional' = always eqs. 46-51", choices=('auto', 'proportional')),
+    Param('controller', 'auto', "Control law: 'auto' = friction_robust (eqs. 52-57) while "
+          "a friction fault is identified, else proportional (eqs. 46-51); 'proportional' = "
+          "always eqs. 46-51; 'friction_robust' = always eqs. 52-57 (equal to proportional "
+          "while no friction is identified)", choices=CONTROLLER_CHOICES),
     Param('arrival_radius_m', 2.0, 'A waypoint is reached within this distance, m',
           (0.1, 100.0)),
     Param('heading_gain_m_s_per_rad', 0.3, 'P_theta of eqs. 46-47, m/s per rad', (0.0, 10.0)),
@@ -40,7 +46,11 @@ PARAMETERS = (
           (0.05, 60.0)),
     Param('rover_parameters_file', '', 'YAML of RoverParameters overrides (wheel radius, '
           'speed limit, GPS origin, nominal friction); empty = defaults'),
-    Param('diagnoser', '', "Use only Diagnosis messages from this diagnoser; '' = any"),
+    Param('diagnosers', '', "Comma-separated names of the diagnosers acted on; '' = every "
+          "diagnoser. The latest Diagnosis of each is kept and combined: per wheel, the "
+          "friction multiplier of the IDENTIFIED ones, the larger when two disagree; the pose "
+          "estimate drops every GPS, magnetometer, gyro z or wheel-speed/encoder channel that "
+          "an ISOLATED or IDENTIFIED one names, until none names it any more"),
     Param('progress_period_s', 1.0, 'Period of /k11/mission_progress besides reached events, s',
           (0.05, 60.0)),
     Param('odometry_period_s', 0.0, 'Period of the /k11/std/odom mirror, s; 0 = every '
@@ -72,7 +82,10 @@ class LcNode(Node):
                                   stale_timeout_s=cfg['stale_timeout_s'])
         self.lc = LocomotionController.from_rover_parameters(
             rover, params=follower, controller=cfg['controller'])
-        self._plan_id = 0
+        names = parse_diagnosers(cfg['diagnosers'])
+        self.book = DiagnosisBook(names)
+        """The latest diagnosis of each diagnoser acted on, combined (k11_core.lc)."""
+        self._ignored_diagnosers = set()
         self._last_status = None
         self._last_progress_t = -math.inf
         self._odom_gate = PeriodicGate(cfg['odometry_period_s'])
@@ -102,10 +115,15 @@ class LcNode(Node):
                                      topics.STREAM_QOS, event_callbacks=quiet_subscription())
             self.create_timer(max(cfg['stale_timeout_s'] / 2.0, 0.05), self._on_stale_timer)
         self.create_subscription(WaypointList, topics.PLAN, self._on_plan, latched_reader)
+        # Diagnoses: a deep reader in both modes. Several diagnosers share the topic and
+        # each one's latest message is state the controller keeps: a burst from two of
+        # them must not overwrite one in the reader's history before it is taken.
         self.create_subscription(Diagnosis, topics.DIAGNOSIS, self._on_diagnosis,
-                                 latched_reader)
-        self.get_logger().info(f"k11_lc up: controller '{cfg['controller']}', arrival radius "
-                               f"{cfg['arrival_radius_m']:g} m")
+                                 topics.LATCHED_READER_QOS)
+        self.get_logger().info(
+            f"k11_lc up: controller '{cfg['controller']}', arrival radius "
+            f"{cfg['arrival_radius_m']:g} m, diagnosers "
+            f"{', '.join(self.book.diagnosers) if self.book.diagnosers else 'all'}")
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -159,42 +177,74 @@ class LcNode(Node):
         finally:
             self._count_input(topics.DIAGNOSIS)
 
+    def _current_plan(self) -> str:
+        return 'no plan yet' if self.lc.plan_id is None else f'plan {self.lc.plan_id}'
+
     def _apply_plan(self, msg: WaypointList):
-        if not msg.ordered:
-            self.get_logger().warning('ignoring an unordered WaypointList on the plan topic')
+        plan, error = msg_to_plan(msg)
+        if plan is None:
+            self.get_logger().error(f'plan {msg.plan_id} rejected: {error}; keeping '
+                                    f'{self._current_plan()}')
             return
-        if len(msg.leg_speed_m_s) != len(msg.waypoints):
-            self.get_logger().error(
-                f'plan {msg.plan_id} rejected: {len(msg.leg_speed_m_s)} leg speeds for '
-                f'{len(msg.waypoints)} waypoints; keeping plan {self._plan_id}')
-            return
-        plan = [PlanWaypoint(int(w.id), float(w.x_m), float(w.y_m), float(v), float(w.reward))
-                for w, v in zip(msg.waypoints, msg.leg_speed_m_s)]
-        accepted, reason = self.lc.set_plan(plan)
+        keeping = self._current_plan()
+        accepted, reason = self.lc.set_plan(plan, plan_id=int(msg.plan_id))
         if not accepted:
-            self.get_logger().error(f'plan {msg.plan_id} rejected: {reason}; keeping plan '
-                                    f'{self._plan_id}')
-            return
-        self._plan_id = msg.plan_id
-        self.get_logger().info(f"plan {msg.plan_id} from '{msg.planner}': "
-                               f"{[w.id for w in msg.waypoints]}")
+            self.get_logger().error(f'plan {msg.plan_id} rejected: {reason}; keeping {keeping}')
+        elif reason:
+            self.get_logger().info(reason)
+        else:
+            self.get_logger().info(f"plan {msg.plan_id} from '{msg.planner}': "
+                                   f"{[w.id for w in plan]}")
 
     def _apply_diagnosis(self, msg: Diagnosis):
-        if self._cfg['diagnoser'] and msg.diagnoser != self._cfg['diagnoser']:
+        name = msg.diagnoser
+        # The book checks the number of candidates before reading any of them.
+        update = self.book.update(name, msg.status, msg.candidates,
+                                  time_to_seconds(msg.header.stamp))
+        if update.ignored:
+            if name not in self._ignored_diagnosers and len(self._ignored_diagnosers) < 100:
+                self._ignored_diagnosers.add(name)
+                self.get_logger().info(f"ignoring diagnoses from '{name}': {update.message}")
             return
-        identified = ([(c.fault_id, c.magnitude) for c in msg.candidates]
-                      if msg.status == Diagnosis.STATUS_IDENTIFIED else [])
-        try:
-            multipliers = friction_multipliers_from_candidates(identified)
-        except ValueError as exc:
-            self.get_logger().error(f"diagnosis from '{msg.diagnoser}' rejected: {exc}")
+        if not update.accepted:
+            state = self.book.state(name)
+            kept = 'none' if state is None else state.status_name
+            self.get_logger().error(f"diagnosis from '{name}' rejected: {update.message}; "
+                                    f"keeping its previous state ({kept})")
             return
-        accepted, reason = self.lc.set_diagnosis(multipliers)
-        if not accepted:
-            self.get_logger().error(f"diagnosis from '{msg.diagnoser}' rejected: {reason}")
-        elif multipliers:
-            self.get_logger().info(f'friction diagnosis {multipliers}: controller '
-                                   f'{self.lc.controller_in_use}')
+        if update.changed:
+            self._apply_book()
+
+    def _apply_book(self):
+        """Hand the book's combined result to the controller, logging what changed."""
+        log = self.get_logger()
+        multipliers = self.book.friction_multipliers()
+        if multipliers != self.lc.friction_multipliers:
+            accepted, reason = self.lc.set_diagnosis(multipliers)
+            if not accepted:
+                log.error(f'friction diagnosis {multipliers} rejected: {reason}')
+            elif multipliers:
+                sources = {w: ', '.join(s) for w, s in self.book.friction_sources().items()}
+                log.info(f'friction diagnosis {multipliers}: controller '
+                         f'{self.lc.controller_in_use} (from {sources})')
+            else:
+                log.info(f'friction diagnosis cleared: controller {self.lc.controller_in_use}')
+        channels = self.book.pose_channels()
+        before = self.lc.faulty_sensors
+        if channels != before:
+            accepted, reason = self.lc.set_faulty_sensors(channels)
+            if not accepted:
+                log.error(f'sensor faults {sorted(channels)} not applied: {reason}')
+                return
+            added, restored = sorted(channels - before), sorted(before - channels)
+            if added:
+                sources = self.book.channel_sources()
+                who = sorted({s for c in added for s in sources[c]})
+                log.warning(f"sensor fault: {added} excluded from the pose estimate "
+                            f"(diagnosed by {', '.join(who)}); excluded now: {sorted(channels)}")
+            if restored:
+                log.info(f'sensor channels {restored} restored to the pose estimate; '
+                         f'excluded now: {sorted(channels)}')
 
     def _on_stale_timer(self):
         now = self._now_s()
@@ -236,7 +286,7 @@ class LcNode(Node):
         msg = MissionProgress()
         msg.header.stamp = seconds_to_time(stamp_s)
         msg.state = _STATE.get(status.state, MissionProgress.STATE_STOPPED)
-        msg.plan_id = self._plan_id
+        msg.plan_id = self.lc.plan_id or 0
         msg.current_waypoint_id = (-1 if progress.current_waypoint_id is None
                                    else int(progress.current_waypoint_id))
         msg.reached_ids = [int(i) for i, _ in progress.reached]

@@ -62,7 +62,7 @@ def test_oracle_diagnosis_switches_the_lc_to_the_friction_robust_law(tmp_path, r
         capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout + result.stderr
     lc_log = (out / 'logs' / 'sim_lc.log').read_text()
-    assert "friction diagnosis {'BL': 10.0}: controller differential" in lc_log, lc_log
+    assert "friction diagnosis {'BL': 10.0}: controller friction_robust" in lc_log, lc_log
     assert 'mission complete' in result.stdout, result.stdout
     record = RunRecord.load(str(out / 'run.npz'))
     late = record.column('t_s') > 20.0

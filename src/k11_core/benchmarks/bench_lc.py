@@ -210,7 +210,7 @@ class FilterpyPoseEstimator:
         wheels = np.asarray(reading.wheel_speed_rad_s, dtype=float)
         if off:
             wheels = np.array([math.nan if f'wheel_speed_{w}' in off else s
-                               for w, s in zip(WHEELS, wheels)])
+                               for w, s in zip(WHEELS, wheels, strict=False)])
         plausible = np.abs(wheels) <= self.noise.max_plausible_wheel_speed_rad_s
         if not np.all(plausible):
             wheels = np.where(plausible, wheels, math.nan)
@@ -323,15 +323,15 @@ def main(closed_loop_steps=4000):
     mu = friction_coefficients(0.02, {'BL': 10.0})
     report('proportional_command', timed(lambda r, k: proportional_command(
         0.1, 0.5, 0.3, 0.15, 5.0), data))
-    report('differential_speed_command', timed(lambda r, k: differential_speed_command(
-        0.1, 0.5, 0.3, 0.15, 5.0, mu), data))
+    report('differential_speed_command',
+           timed(lambda r, k: differential_speed_command(0.1, 0.5, 0.3, 0.15, 5.0, mu), data))
 
-    for label, diag in (('proportional', {}), ('differential', {'BL': 10.0})):
+    for label, diag in (('proportional', {}), ('friction_robust', {'BL': 10.0})):
         lc = LocomotionController(GEO, 5.0, 0.02)
         lc.set_plan([PlanWaypoint(1, 5000.0, 0.0, 0.5, 10.0)])
         lc.set_diagnosis(diag)
         s_ms = report(f'LocomotionController.step ({label})',
-                      timed(lambda r, k: lc.step(r, r.stamp_s), data))
+                      timed(lambda r, k, lc=lc: lc.step(r, r.stamp_s), data))
     print(f'step / bare EKF ratio: {s_ms / base:.2f}; estimator share of step: '
           f'{e_ms / s_ms:.0%}; goal <= 1 ms median: {"met" if s_ms <= 1.0 else "NOT met"}')
     if closed_loop_steps:

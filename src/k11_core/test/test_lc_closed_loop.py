@@ -61,7 +61,7 @@ def test_short_mission_on_the_simulator_reaches_every_waypoint_in_order():
     assert np.median(head[settled]) < 2.0, np.median(head[settled])
 
 
-def test_friction_fault_with_diagnosis_uses_differential_speed_and_still_arrives():
+def test_friction_fault_with_diagnosis_uses_the_friction_robust_law_and_still_arrives():
     p = RoverParameters.default()
     sim = Simulator(p, seed=2, initial_soc=0.57, sensor_rate_hz=20.0)
     sim.inject(FaultInjection.checked('motor_friction:BL', 10.0, onset_time_s=5.0))
@@ -73,8 +73,9 @@ def test_friction_fault_with_diagnosis_uses_differential_speed_and_still_arrives
             assert lc_.set_diagnosis({'BL': 10.0}) == (True, '')
     pos, head, cmds, statuses = run(lc, sim, 800.0, fault_hook=diagnose)
     assert statuses[-1].state == 'finished'
-    driving = [(c, s) for c, s in zip(cmds, statuses) if s.state == 'drive' and s.t_s > 12.0]
-    assert driving and all(s.controller == 'differential' for _, s in driving)
+    driving = [(c, s) for c, s in zip(cmds, statuses, strict=True)
+               if s.state == 'drive' and s.t_s > 12.0]
+    assert driving and all(s.controller == 'friction_robust' for _, s in driving)
     c = np.array([c for c, _ in driving])
     assert np.all(c[:, BL] < c[:, FL])
     # eqs 56-57 in the loop: each side's mean is the proportional side speed (eqs 46-47).

@@ -230,16 +230,16 @@ def test_no_plan_is_idle_with_zero_command():
     assert log[-1][4].state == 'idle' and np.all(log[-1][3] == 0.0)
 
 
-def test_diagnosis_switches_to_differential_and_bad_diagnosis_is_rejected():
+def test_diagnosis_switches_to_friction_robust_and_bad_diagnosis_is_rejected():
     lc = make_lc()
     lc.set_plan([wp(1, 100, 0)])
     drive(lc, 2)
     assert lc.controller_in_use == 'proportional'
     assert lc.set_diagnosis({'BL': 10.0}) == (True, '')
-    assert lc.controller_in_use == 'differential'
+    assert lc.controller_in_use == 'friction_robust'
     log = drive(lc, 3, seed=1)
     cmd = log[-1][3]
-    assert log[-1][4].controller == 'differential'
+    assert log[-1][4].controller == 'friction_robust'
     assert cmd[BL] < cmd[FL]
     assert 0.5 * (cmd[FL] + cmd[BL]) == pytest.approx(0.5 * (cmd[FR] + cmd[BR]), abs=0.5)
     ok, reason = lc.set_diagnosis({'BX': 10.0})
@@ -319,3 +319,54 @@ def test_fuzzed_inputs_never_give_a_nan_or_oversized_command():
         assert np.max(np.abs(cmd)) <= MAX_W, (k, cmd)
         assert status.pose is None or np.all(np.isfinite(status.pose.covariance))
     assert rejected_plans > 0
+
+
+def test_an_empty_plan_is_refused_and_the_current_one_kept():
+    lc = make_lc()
+    assert lc.set_plan([wp(1, 40, 0)], plan_id=1) == (True, '')
+    ok, reason = lc.set_plan([], plan_id=2)
+    assert not ok and 'empty' in reason
+    assert lc.plan_id == 1 and [w.id for w in lc.follower.plan] == [1]
+    log = drive(lc, 2)
+    assert log[-1][4].state == 'drive' and log[-1][4].progress.remaining_ids == (1,)
+    assert not make_lc().set_plan(())[0]      # also without any plan before: still 'idle'
+
+
+def test_a_stale_plan_id_is_refused_and_the_same_id_only_repeats_the_same_plan():
+    lc = make_lc()
+    assert lc.plan_id is None
+    assert lc.set_plan([wp(1, 40, 0)], plan_id=5) == (True, '')
+    ok, reason = lc.set_plan([wp(2, 10, 10)], plan_id=4)
+    assert not ok and 'stale' in reason and 'plan 4' in reason and 'plan 5' in reason
+    assert lc.set_plan([wp(1, 40, 0)], plan_id=5) == (True, 'plan 5 again: unchanged')
+    ok, reason = lc.set_plan([wp(2, 10, 10)], plan_id=5)
+    assert not ok and 'id of the current plan' in reason
+    assert lc.plan_id == 5 and [w.id for w in lc.follower.plan] == [1]
+    # A plan refused as invalid does not take the id: the corrected one may use it.
+    assert not lc.set_plan([wp(2, math.nan, 10)], plan_id=6)[0] and lc.plan_id == 5
+    assert lc.set_plan([wp(2, 10, 10)], plan_id=6) == (True, '') and lc.plan_id == 6
+    for bad in (-1, 1.5, True, 'seven'):
+        assert not lc.set_plan([wp(3, 1, 1)], plan_id=bad)[0]
+    assert lc.set_plan([wp(3, 1, 1)])[0] and lc.plan_id == 6      # no id: no ordering
+
+
+def test_controller_friction_robust_always_uses_eqs_52_57():
+    lc = make_lc(controller='friction_robust')
+    assert lc.controller_in_use == 'friction_robust'
+    lc.set_plan([wp(1, 100, 0)])
+    plain = make_lc(controller='proportional')
+    plain.set_plan([wp(1, 100, 0)])
+    robust_log, plain_log = drive(lc, 3, seed=4), drive(plain, 3, seed=4)
+    # No friction identified: the factors are 1, the command is the proportional one.
+    assert robust_log[-1][4].controller == 'friction_robust'
+    assert np.allclose(robust_log[-1][3], plain_log[-1][3])
+    lc.set_diagnosis({'BL': 10.0})
+    cmd = drive(lc, 1, seed=5)[-1][3]
+    assert cmd[BL] < cmd[FL]
+
+
+def test_locomotion_controller_has_its_own_module_and_old_imports_work():
+    from k11_core.lc import follower, locomotion
+    assert locomotion.LocomotionController is LocomotionController
+    assert follower.LocomotionController is LocomotionController
+    assert follower.LcStatus is locomotion.LcStatus

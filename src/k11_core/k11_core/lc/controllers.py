@@ -1,5 +1,7 @@
-"""The two locomotion controllers of the paper (§6): proportional (eqs 46-51) and
-differential speed, the friction-robust one (eqs 52-57).
+"""The two control laws of the paper (§6): ``proportional`` (eqs 46-51) and
+``friction_robust`` (eqs 52-57, the paper's differential-speed controller; the
+functions keep the paper's name: ``differential_factors``,
+``differential_speed_command``).
 
 Side speeds u_L, u_R are in m/s (ground speed of a wheel rim); wheel commands are
 in rad/s, WHEELS order (FL, FR, BL, BR), obtained by dividing by r_w.
@@ -17,8 +19,9 @@ whose fault id is ``motor_friction:<wheel>`` (see
 """
 from __future__ import annotations
 
+import functools
 import math
-from typing import Dict, FrozenSet, Iterable, Mapping, Tuple
+from typing import Dict, FrozenSet, Iterable, Mapping, Optional, Tuple
 
 import numpy as np
 
@@ -28,6 +31,15 @@ FrictionDiagnosis = Mapping[str, float]
 """wheel ('FL', 'FR', 'BL', 'BR') -> identified friction multiplier (1 = healthy)."""
 
 _FL, _FR, _BL, _BR = (WHEELS.index(w) for w in ('FL', 'FR', 'BL', 'BR'))
+
+
+@functools.lru_cache(maxsize=4096)
+def parse_fault_id_cached(fault_id: str):
+    """``faults.parse_fault_id`` with a cache: a diagnosis repeats the same few ids, and
+    one parse builds the mode's target list (about 120 names for sensor modes). Only
+    valid ids are cached (errors raise and are not kept), so the cache is bounded by
+    the catalogue."""
+    return parse_fault_id(fault_id)
 
 
 def proportional_side_speeds(heading_error_rad: float, cruise_speed_m_s: float,
@@ -122,7 +134,7 @@ def differential_speed_command(heading_error_rad: float, cruise_speed_m_s: float
     side = [0.0] * 4
     side[_FL] = side[_BL] = u_l / wheel_radius_m            # eqs 48-51, then 52-55
     side[_FR] = side[_BR] = u_r / wheel_radius_m
-    wheels = [s * f for s, f in zip(side, k)]
+    wheels = [s * f for s, f in zip(side, k, strict=True)]
     # Guard against rounding pushing a wheel a hair over the limit (np.clip semantics;
     # a NaN limit is left to np.clip, which propagates it).
     hi = max_wheel_speed_rad_s
@@ -164,7 +176,7 @@ def friction_multipliers_from_candidates(
     out: Dict[str, float] = {}
     for fault_id, magnitude in candidates:
         try:
-            parsed = parse_fault_id(fault_id)
+            parsed = parse_fault_id_cached(fault_id)
         except UnknownFaultError as exc:
             raise ValueError(f'diagnosis candidate: {exc}') from None
         if parsed.mode.mode != 'motor_friction':
@@ -175,21 +187,42 @@ def friction_multipliers_from_candidates(
     return out
 
 
+def pose_channel_of(parsed) -> Optional[str]:
+    """The pose-estimator channel a parsed fault id (``faults.FaultId``) makes unusable, or None.
+
+    Sensor faults (``sensor_*:<channel>``) on a channel the estimator reads
+    (``estimator.POSE_CHANNELS``) name that channel. A fault on a wheel's encoder
+    (``sensor_*:encoder_<W>``) names ``wheel_speed_<W>``: on the K11 the motor controller
+    derives the wheel speed from that encoder, so the speed is not trusted either.
+    Everything else (component faults, sensors the estimator does not read) is None.
+    """
+    from .estimator import POSE_CHANNELS
+    if parsed.mode.kind is not FaultKind.SENSOR:
+        return None
+    channel = parsed.channel
+    if channel in POSE_CHANNELS:
+        return channel
+    if channel.startswith('encoder_'):
+        return f'wheel_speed_{channel[len("encoder_"):]}'
+    return None
+
+
 def pose_channels_from_candidates(candidates: Iterable[Tuple[str, float]]) -> FrozenSet[str]:
     """Sensor channels the pose estimator should stop using, from identified candidates.
 
     ``candidates``: (fault_id, magnitude) of a Diagnosis with status IDENTIFIED (or
     ISOLATED: the magnitude is not needed). Sensor faults (``sensor_*:<channel>``) on a
-    channel the estimator reads are returned; everything else is ignored. Unknown ids
-    raise ValueError.
+    channel the estimator reads are returned, an encoder fault as that wheel's speed
+    channel (``pose_channel_of``); everything else is ignored. Unknown ids raise
+    ValueError.
     """
-    from .estimator import POSE_CHANNELS
     out = set()
     for fault_id, _magnitude in candidates:
         try:
-            parsed = parse_fault_id(fault_id)
+            parsed = parse_fault_id_cached(fault_id)
         except UnknownFaultError as exc:
             raise ValueError(f'diagnosis candidate: {exc}') from None
-        if parsed.mode.kind is FaultKind.SENSOR and parsed.channel in POSE_CHANNELS:
-            out.add(parsed.channel)
+        channel = pose_channel_of(parsed)
+        if channel is not None:
+            out.add(channel)
     return frozenset(out)

@@ -397,10 +397,12 @@ class PoseEstimator:
         use = self._use_wheel
         if len(wheels) == 4:
             # Excluded and implausible wheels count as absent (NaN).
-            wheels = [s if u and abs(s) <= limit else math.nan for s, u in zip(wheels, use)]
+            wheels = [s if u and abs(s) <= limit else math.nan
+                      for s, u in zip(wheels, use, strict=True)]
             v = _odometry_speed4(wheels, geo.wheel_radius_m)
         else:   # not the 4 wheels of WHEELS: the general (numpy) path
-            w = np.array([math.nan if not u else s for s, u in zip(wheels, use)])
+            w = np.array([math.nan if not u else s
+                          for s, u in zip(wheels, use, strict=False)])
             v = odometry_speed(np.where(np.abs(w) <= limit, w, math.nan), geo.wheel_radius_m)
         if math.isfinite(v):
             z[_V] = v
