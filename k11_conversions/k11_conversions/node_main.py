@@ -50,41 +50,55 @@ def quiet_subscription():
     return SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
-def run_nodes(node_factories, logger_name: str, args=None) -> None:
+def run_nodes(node_factories, logger_name: str, args=None, on_start=None,
+              on_stop=None) -> int:
     """Init, construct every node (factories called in order, each may take the
     nodes built before it), spin them on one events executor until Ctrl-C
     (KeyboardInterrupt) or SIGTERM (ExternalShutdownException), clean up.
 
-    A node that cannot start because of a parameter logs which one and the
-    process exits with code 2.
+    ``on_start(nodes) -> int | None``: called before spinning (a lifecycle node's
+    autostart); a non-zero code ends the process with it. ``on_stop(nodes, why)``:
+    called before the nodes are destroyed, ``why`` naming what ended the spin (a
+    hardware node stops the rover here). A node that cannot start because of a
+    parameter logs which one and the process exits with code 2. Returns the
+    exit code.
     """
     rclpy.init(args=args)
     nodes = []
     executor = None
+    code = 0
+    why = 'exit'
     try:
         for factory in node_factories:
             nodes.append(factory(*nodes))
-        executor = make_executor()
-        for node in nodes:
-            executor.add_node(node)
-        spin_until_shutdown(executor)
+        if on_start is not None:
+            code = on_start(nodes) or 0
+        if code == 0:
+            executor = make_executor()
+            for node in nodes:
+                executor.add_node(node)
+            spin_until_shutdown(executor)
+            why = 'shutdown (SIGTERM or SIGINT)'
     except ParameterError as exc:
         rclpy.logging.get_logger(logger_name).fatal(f'cannot start: {exc}')
-        raise SystemExit(2)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        code = 2
+    except KeyboardInterrupt:
+        why = 'SIGINT'
+    except ExternalShutdownException:
+        why = 'shutdown (SIGTERM or SIGINT)'
     finally:
-        for node in reversed(nodes):
-            close = getattr(node, 'close', None)
-            if close is not None:
-                close()
+        if on_stop is not None and nodes:
+            on_stop(nodes, why)
         if executor is not None:
             executor.shutdown()
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
+    if code == 2:
+        raise SystemExit(2)
+    return code
 
 
-def run_node(node_class, logger_name: str, args=None) -> None:
+def run_node(node_class, logger_name: str, args=None) -> int:
     """run_nodes for a single node class."""
-    run_nodes([node_class], logger_name, args)
+    return run_nodes([node_class], logger_name, args)

@@ -28,12 +28,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from k11_conversions import topics
 from k11_conversions.convert import seconds_to_time, sensors_to_msg
 from k11_conversions.mirrors import sensor_mirrors
-from k11_conversions.node_main import make_executor, spin_until_shutdown
-from k11_conversions.params import Param, ParameterError, declare_parameters
+from k11_conversions.node_main import run_nodes
+from k11_conversions.params import Param, declare_parameters
 from k11_core.faults import FaultInjection
 from k11_msgs.msg import Sensors, WheelCommand
 from k11_msgs.srv import ClearFaults, InjectFault
-from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import Node as LifecycleNode
 from rclpy.lifecycle import State, TransitionCallbackReturn
 from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSatFix
@@ -311,40 +310,28 @@ def _stop_and_close(node: BridgeNode, why: str) -> None:
         print(f'k11_hw bridge_node: {text}', file=sys.stderr)
 
 
+def _autostart(nodes) -> int:
+    """configure + activate when ``autostart``; 1 when configure failed (reason logged)."""
+    node = nodes[0]
+    if node._cfg['autostart']:
+        node.trigger_configure()
+        if node.core is None:
+            return 1
+        node.trigger_activate()
+    return 0
+
+
+def _stop(nodes, why: str) -> None:
+    node = nodes[0]
+    if node.core is not None:
+        _stop_and_close(node, why)
+
+
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    why = 'exit'
-    try:
-        node = BridgeNode()
-        if node._cfg['autostart']:
-            node.trigger_configure()
-            if node.core is None:
-                code = 1       # configure failed; the reason is in the log
-            else:
-                node.trigger_activate()
-        if code == 0:
-            # The events executor driven by spin_once (k11_conversions.node_main):
-            # a third to half the CPU of rclpy.spin, and SIGTERM still ends it.
-            executor = make_executor()
-            executor.add_node(node)
-            spin_until_shutdown(executor)
-            why = 'shutdown (SIGTERM or SIGINT)'
-    except ParameterError as exc:
-        print(f'k11_hw bridge_node: {exc}', file=sys.stderr)
-        code = 2
-    except KeyboardInterrupt:
-        why = 'SIGINT'
-    except ExternalShutdownException:
-        why = 'shutdown (SIGTERM or SIGINT)'
-    finally:
-        if node is not None:
-            if node.core is not None:
-                _stop_and_close(node, why)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    # The shared main() idiom (events executor, exit 2 naming a bad parameter),
+    # with the bridge's own start (lifecycle autostart) and stop (zero set-points
+    # on the bus before it closes, on SIGINT and SIGTERM alike).
+    return run_nodes([BridgeNode], 'k11_hw_bridge', args, on_start=_autostart, on_stop=_stop)
 
 
 if __name__ == '__main__':
