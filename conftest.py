@@ -2,7 +2,9 @@
 
 * ``src/k11_core`` is importable without a colcon build (pure-core tests).
 * Every test gets its own ROS_DOMAIN_ID (fixture ``ros_domain_id``) and every
-  process sees ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.
+  process sees ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and
+  ROS_PYTHON_CHECK_FIELDS=1 (generated messages check their fields; set here,
+  before any message module is imported, since they read it at import).
 """
 import itertools
 import os
@@ -16,6 +18,7 @@ ROOT = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != ROOT]
 sys.path.insert(0, os.path.join(ROOT, 'src', 'k11_core'))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ['ROS_PYTHON_CHECK_FIELDS'] = '1'
 
 # Domain ids 1..100 are valid for localhost discovery on Linux. Spread runs
 # by pid so two test sessions on one machine rarely share one.

@@ -3,6 +3,9 @@
 # Run scripts/setup.sh first (the ./k11 commands do).
 _k11_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# Generated message classes check every field's type and size on assignment
+# (Jazzy skips the checks unless this is 1): a bad message fails where it is built.
+export ROS_PYTHON_CHECK_FIELDS=1
 # shellcheck disable=SC1091
 . "$_k11_root/.venv/bin/activate"
 if [ "${ROS_DISTRO:-}" != jazzy ]; then

@@ -6,7 +6,15 @@ the simulator and the locomotion controller in one process, sync blocks of 1 s
 of simulated time), joins the graph itself as the sync participant
 'k11_recorder' (mission goals, the plan, the record, the optional oracle
 diagnosis), shows progress, and stops at mission end, at the first end-of-life
-event (eqs. 41-45: the rover cannot be operated past it), or at --max-sim-time.
+event (eqs. 41-45: the rover cannot be operated past it) of the kinds the
+scenario's stop_on names (any kind when it names none), or at --max-sim-time.
+
+The scenario file's duration_s, cruise_speed_m_s, locomotion and stop_on apply
+when the file sets them: duration_s is the max simulated time unless
+--max-sim-time is given, cruise_speed_m_s the speed unless --speed,
+locomotion the control law unless --controller ('proportional' ->
+proportional, 'friction_robust' -> auto: the robust law engages once a
+friction fault is identified), stop_on the EOL events that end the run.
 Same seed and scenario, same record: run.npz is identical byte for byte.
 
 The run folder gets:
@@ -41,6 +49,10 @@ import sys
 import tempfile
 import time
 
+# Generated messages check their fields (Jazzy skips it unless set); read at the
+# import of each message module, so before any; the children get it too.
+os.environ['ROS_PYTHON_CHECK_FIELDS'] = '1'
+
 TOOLS = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(TOOLS)
 sys.path.insert(0, TOOLS)
@@ -56,6 +68,9 @@ RECORD_PERIOD_S = 1.0  # simulated s between recorded samples (plots, summary)
 RECORDER = 'k11_recorder'
 ROLES = ('dx', 'px', 'dm')
 MAX_SPEED_M_S = 1.6  # the rover's wheel speed limit (8 rad/s) times the wheel radius (0.2 m)
+DEFAULT_MAX_SIM_TIME_S = 30000.0
+MAX_SIM_TIME_S = 1.0e7  # the simulator's duration_s limit (k11_core.faults.MAX_TIME_S)
+CONTROLLER_OF_LOCOMOTION = {'proportional': 'proportional', 'friction_robust': 'auto'}
 EXIT_OK, EXIT_USAGE, EXIT_NODE_DIED, EXIT_HUNG, EXIT_WALL_TIMEOUT, EXIT_SAVE_FAILED = \
     0, 2, 3, 4, 5, 6
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGHUP: 130, signal.SIGTERM: 143}
@@ -87,12 +102,17 @@ def parse_args(argv):
                         'src/k11_core/k11_core/data/scenarios (default: nominal)')
     p.add_argument('--mission', default=None, help='mission YAML file (default: the reference)')
     p.add_argument('--speed', type=float, default=None,
-                   help='cruise speed, m/s (default: the mission file\'s)')
-    p.add_argument('--controller', choices=('auto', 'proportional'), default='auto',
+                   help="cruise speed, m/s (default: the scenario's cruise_speed_m_s, else "
+                        "the mission file's)")
+    p.add_argument('--controller', choices=('auto', 'proportional', 'friction_robust'),
+                   default=None,
                    help='locomotion control law (auto = friction-robust when a friction '
-                        'fault is identified)')
-    p.add_argument('--max-sim-time', type=float, default=30000.0,
-                   help='stop after this much simulated time, s')
+                        "fault is identified; friction_robust = always eqs. 52-57; default: "
+                        "from the scenario's locomotion, "
+                        'proportional -> proportional, friction_robust -> auto; else auto)')
+    p.add_argument('--max-sim-time', type=float, default=None,
+                   help="stop after this much simulated time, s (default: the scenario's "
+                        f'duration_s, else {DEFAULT_MAX_SIM_TIME_S:g})')
     p.add_argument('--out', default=None,
                    help='run folder (default runs/<time>_<scenario>, made unique); an '
                         'existing folder is refused unless --force')
@@ -145,10 +165,18 @@ def _positive(name, value):
 
 
 def validate(args):
-    """Check every option and file before anything starts; returns the loaded inputs."""
-    from k11_core.mission import REFERENCE_MISSION_PATH, load_mission
+    """Check every option and file before anything starts; returns the loaded inputs.
+
+    Fills args.max_sim_time, args.speed and args.controller from the scenario
+    where the options leave them open, and sets args.stop_on (None = any EOL
+    event ends the run)."""
+    from k11_core.mission import MAX_EXACT_TOUR_WAYPOINTS, REFERENCE_MISSION_PATH, load_mission
     from k11_core.rover import load_scenario
-    _positive('--max-sim-time', args.max_sim_time)
+    if args.max_sim_time is not None:
+        _positive('--max-sim-time', args.max_sim_time)
+        if args.max_sim_time > MAX_SIM_TIME_S:
+            raise UsageError(f'--max-sim-time must be at most {MAX_SIM_TIME_S:g} s, got '
+                             f'{args.max_sim_time:g}')
     _positive('--wall-timeout', args.wall_timeout)
     _positive('--hang-timeout', args.hang_timeout)
     if args.speed is not None and not (math.isfinite(args.speed)
@@ -170,6 +198,11 @@ def validate(args):
         mission = load_mission(mission_file)
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise _file_error('mission', mission_file, exc) from None
+    if len(mission.waypoints) > MAX_EXACT_TOUR_WAYPOINTS:
+        raise UsageError(f"mission '{mission_file}': key 'waypoints': {len(mission.waypoints)} "
+                         f"waypoints; the runner's plan (the exact shortest tour) takes at most "
+                         f'{MAX_EXACT_TOUR_WAYPOINTS}')
+    apply_scenario(args, scenario, scenario_file)
     speed = args.speed if args.speed is not None else mission.cruise_speed_m_s
     if args.out and os.path.exists(args.out) and not args.force:
         raise UsageError(f'run folder {args.out} exists: choose another --out, or --force to '
@@ -178,6 +211,35 @@ def validate(args):
         if getattr(args, role) is None:
             raise UsageError(f'--no-sync {role} without --{role}')
     return scenario_file, scenario, mission_file, mission, speed
+
+
+def apply_scenario(args, scenario, scenario_file):
+    """The scenario's run settings, where the file sets them and no option overrides."""
+    given = set(scenario.keys_given)
+    where = f"scenario '{scenario_file}'"
+    if args.max_sim_time is None:
+        args.max_sim_time = (scenario.duration_s if 'duration_s' in given
+                             else DEFAULT_MAX_SIM_TIME_S)
+    if args.speed is None and 'cruise_speed_m_s' in given:
+        if not 0.0 < scenario.cruise_speed_m_s <= MAX_SPEED_M_S:
+            raise UsageError(f"{where}: key 'cruise_speed_m_s': {scenario.cruise_speed_m_s:g} "
+                             f"m/s cannot be a mission's cruise speed: expected (0, "
+                             f'{MAX_SPEED_M_S}] m/s (or give --speed)')
+        args.speed = scenario.cruise_speed_m_s
+    if args.controller is None:
+        args.controller = (CONTROLLER_OF_LOCOMOTION[scenario.locomotion]
+                           if 'locomotion' in given else 'auto')
+    args.stop_on = tuple(scenario.stop_on) if 'stop_on' in given else None
+
+
+def ends_the_run(event_name, stop_on):
+    """Whether an EOL event (battery_eod, winding_overtemp:BL, bms_cutoff) is one the
+    scenario's stop_on names (None: every event ends the run)."""
+    if stop_on is None:
+        return True
+    return any(stop in ('any', event_name)
+               or (stop == 'winding_overtemp' and event_name.startswith('winding_overtemp:'))
+               for stop in stop_on)
 
 
 def build_graph(args, scenario_file):
@@ -270,11 +332,13 @@ def make_runner_node(args, mission, order, speed):
     from k11_conversions import topics
     from k11_conversions.convert import seconds_to_time, time_to_seconds
     from k11_conversions.node_main import quiet_subscription
+    from k11_conversions.plans import goals_to_msg, plan_to_msg
     from k11_conversions.sync import SyncParticipant
     from k11_core.report import COLUMN, samples_row
     from k11_core.timing import PeriodicGate
+    from k11_core.types import per_string_mean
     from k11_msgs.msg import (Diagnosis, FaultCandidate, GroundTruth, MissionProgress,
-                              SyncAck, SyncBlock, Waypoint, WaypointList)
+                              SyncAck, SyncBlock, WaypointList)
     from nav_msgs.msg import Odometry
 
     class OracleDiagnoser:
@@ -349,8 +413,8 @@ def make_runner_node(args, mission, order, speed):
                                                    topics.LATCHED_QOS)
             # Goals and plan before anything starts: block 0 waits until the
             # controller holds them (the record then starts at t = 0 with a plan).
-            self.sync.publish(self.pub_goals, goals_message(mission), topics.MISSION_GOALS)
-            self.sync.publish(self.pub_plan, plan_message(mission, order, speed, plan_id=1),
+            self.sync.publish(self.pub_goals, goals_to_msg(mission), topics.MISSION_GOALS)
+            self.sync.publish(self.pub_plan, plan_to_msg(mission, order, speed, plan_id=1),
                               topics.PLAN)
 
         def other_rover_seen(self):
@@ -401,8 +465,8 @@ def make_runner_node(args, mission, order, speed):
             progress = self.progress
             if progress is not None and progress.state == MissionProgress.STATE_COMPLETE:
                 self.end_reason = 'mission complete: every planned waypoint reached'
-            elif self.eol_events:
-                e = self.eol_events[0]
+            elif any(ends_the_run(e[0], args.stop_on) for e in self.eol_events):
+                e = next(e for e in self.eol_events if ends_the_run(e[0], args.stop_on))
                 self.end_reason = f'end of life: {e[0]} at {e[1]:.1f} s ({e[2]})'
             elif end_s >= args.max_sim_time - 1e-9:
                 self.end_reason = f'max simulated time {args.max_sim_time:g} s reached'
@@ -432,15 +496,14 @@ def make_runner_node(args, mission, order, speed):
             return f'the simulator (every participant acknowledged block {self.block_index})'
 
     def truth_row(msg, t_s):
-        half = len(msg.cell_soc) // 2
+        soc_a, soc_b = per_string_mean(msg.cell_soc)
         values = {
             't_s': t_s, 'x_m': msg.x_m, 'y_m': msg.y_m,
             'theta_rad': msg.theta_rad, 'v_m_s': msg.v_m_s,
             'est_x_m': math.nan, 'est_y_m': math.nan, 'est_theta_rad': math.nan,  # joined later
             'bus_voltage_v': msg.bus_voltage_v,
             'min_cell_voltage_v': float(np.min(msg.cell_voltage_v)),
-            'soc_a': float(np.mean(msg.cell_soc[:half])),
-            'soc_b': float(np.mean(msg.cell_soc[half:])),
+            'soc_a': soc_a, 'soc_b': soc_b,
             'bus_current_a': msg.bus_current_a, 'parasitic_current_a': msg.parasitic_current_a,
         }
         for k, w in enumerate(('FL', 'FR', 'BL', 'BR')):
@@ -448,28 +511,6 @@ def make_runner_node(args, mission, order, speed):
             values[f'winding_temp_{w}_degc'] = msg.winding_temp_degc[k]
             values[f'surface_temp_{w}_degc'] = msg.surface_temp_degc[k]
         return samples_row(values)
-
-    def plan_message(mission, order, speed, plan_id):
-        msg = WaypointList(ordered=True, plan_id=plan_id, planner='mission_runner/shortest_tour')
-        msg.header.frame_id = 'map'
-        for wid in order:
-            w = mission.waypoint(wid)
-            msg.waypoints.append(Waypoint(id=w.id, x_m=w.x_m, y_m=w.y_m, reward=float(w.reward)))
-        msg.leg_speed_m_s = [float(speed)] * len(order)
-        msg.predicted_reward = float(sum(mission.waypoint(i).reward for i in order))
-        for name in ('predicted_energy_j', 'predicted_duration_s', 'predicted_health_margin_s'):
-            setattr(msg, name, math.nan)
-        return msg
-
-    def goals_message(mission):
-        msg = WaypointList(ordered=False, plan_id=0, planner='mission_file')
-        msg.header.frame_id = 'map'
-        for w in mission.waypoints:
-            msg.waypoints.append(Waypoint(id=w.id, x_m=w.x_m, y_m=w.y_m, reward=float(w.reward)))
-        for name in ('predicted_reward', 'predicted_energy_j', 'predicted_duration_s',
-                     'predicted_health_margin_s'):
-            setattr(msg, name, math.nan)
-        return msg
 
     node = rclpy.create_node('k11_mission_runner')
     return node, Runner(node)
@@ -514,7 +555,7 @@ def main(argv=None):
     from k11_core.mission import shortest_open_tour
     tour_m, order = shortest_open_tour(mission)
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain_id),
-               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_PYTHON_CHECK_FIELDS='1')
     os.environ.update(env)
 
     if domain_is_busy(args.domain_id):
@@ -538,7 +579,9 @@ def main(argv=None):
     executor.add_node(node)
 
     print(f"K11 mission '{mission.name}' ({len(mission.waypoints)} goals, tour {tour_m:.0f} m), "
-          f"scenario '{scenario.name}', {speed:g} m/s, controller {args.controller}; "
+          f"scenario '{scenario.name}', {speed:g} m/s, controller {args.controller}, until "
+          f"{args.max_sim_time:g} s or EOL "
+          f"{'(any)' if args.stop_on is None else ', '.join(args.stop_on) or '(none)'}; "
           f"graph {os.path.relpath(args.graph, ROOT)} ({', '.join(graph.labels)}; sync "
           f"{', '.join(participants)}); ROS domain {args.domain_id}; run folder {out}",
           flush=True)

@@ -1,4 +1,11 @@
-"""k11_core plain types <-> k11_msgs messages (field names match one to one)."""
+"""k11_core plain types <-> k11_msgs messages (field names match one to one).
+
+Every process of the project runs with ROS_PYTHON_CHECK_FIELDS=1, so the
+generated classes check each field on assignment: fixed arrays (float64[4])
+take numpy arrays of that size, unbounded sequences (float64[]) an
+``array.array('d')`` (``_f64_sequence``) or a list of floats.
+"""
+import array
 import math
 from typing import Iterable
 
@@ -35,11 +42,24 @@ def sensors_to_msg(reading: SensorReading, frame_id: str = 'base_link') -> Senso
 
 
 def msg_to_sensors(msg: Sensors) -> SensorReading:
+    """Sensors -> SensorReading. Raises ValueError naming the field when an array
+    does not have its fixed length (a third-party publisher without
+    ROS_PYTHON_CHECK_FIELDS can build one) or a value is not a number."""
     reading = SensorReading(stamp_s=time_to_seconds(msg.header.stamp))
     for name in SCALAR_FIELDS:
-        setattr(reading, name, float(getattr(msg, name)))
-    for name in ARRAY_FIELDS:
-        setattr(reading, name, np.array(getattr(msg, name), dtype=float))
+        try:
+            setattr(reading, name, float(getattr(msg, name)))
+        except (TypeError, ValueError):
+            raise ValueError(f'Sensors.{name}: {getattr(msg, name)!r} is not a number') from None
+    for name, width in ARRAY_FIELDS.items():
+        raw = getattr(msg, name)
+        try:
+            values = np.array(raw, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ValueError(f'Sensors.{name}: not an array of numbers') from None
+        if values.size != width:
+            raise ValueError(f'Sensors.{name}: {values.size} values, expected {width}')
+        setattr(reading, name, values)
     return reading
 
 
@@ -89,6 +109,15 @@ def truth_to_msg(truth, injections=()) -> GroundTruth:
 _BATCH_FIELDS = tuple(SCALAR_FIELDS) + tuple(ARRAY_FIELDS)
 
 
+def _f64_sequence(values) -> array.array:
+    """A float64[] field's value: array.array('d') copied from a numpy array in one
+    memcpy (what the generated setter accepts with field checks, and would
+    otherwise build element by element)."""
+    out = array.array('d')
+    out.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return out
+
+
 def sensors_batch_msg(readings, commands=None, frame_id: str = 'base_link'):
     """k11_msgs/SensorsBatch of consecutive SensorReadings (see SensorsBatch.msg).
 
@@ -104,18 +133,19 @@ def sensors_batch_msg(readings, commands=None, frame_id: str = 'base_link'):
     if n == 0:
         return msg
     msg.header.stamp = seconds_to_time(readings[-1].stamp_s)
-    msg.stamp_s = np.fromiter((r.stamp_s for r in readings), dtype=float, count=n)
+    msg.stamp_s = _f64_sequence(np.fromiter((r.stamp_s for r in readings), dtype=float,
+                                            count=n))
     for name in SCALAR_FIELDS:
-        setattr(msg, name, np.fromiter((getattr(r, name) for r in readings), dtype=float,
-                                       count=n))
-    for name, width in ARRAY_FIELDS.items():
-        setattr(msg, name, np.concatenate([np.asarray(getattr(r, name), dtype=float)
-                                           for r in readings]))
+        setattr(msg, name, _f64_sequence(np.fromiter((getattr(r, name) for r in readings),
+                                                     dtype=float, count=n)))
+    for name in ARRAY_FIELDS:
+        setattr(msg, name, _f64_sequence(np.concatenate(
+            [np.asarray(getattr(r, name), dtype=float) for r in readings])))
     if commands is None:
-        msg.wheel_cmd_rad_s = np.full(4 * n, np.nan)
+        msg.wheel_cmd_rad_s = _f64_sequence(np.full(4 * n, np.nan))
     else:
-        msg.wheel_cmd_rad_s = np.concatenate([np.asarray(c, dtype=float).reshape(4)
-                                              for c in commands])
+        msg.wheel_cmd_rad_s = _f64_sequence(np.concatenate(
+            [np.asarray(c, dtype=float).reshape(4) for c in commands]))
     return msg
 
 

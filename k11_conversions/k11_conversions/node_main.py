@@ -7,11 +7,13 @@ without a timeout busy-loops at ~100 % CPU and ignores SIGTERM. The events
 executor driven by ``spin_once(timeout_sec=...)`` delivers every callback at a
 third to half the CPU and idles at <1 %.
 """
+import sys
+
 import rclpy
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-from .params import ParameterError
+from .params import ParameterError, check_params_files, params_files
 
 SPIN_TIMEOUT_S = 1.0
 
@@ -71,6 +73,10 @@ def run_nodes(node_factories, logger_name: str, args=None, on_start=None,
     try:
         for factory in node_factories:
             nodes.append(factory(*nodes))
+        # A params file none of whose entries names a node of this process would be
+        # ignored by rcl without a word: refuse it (exit 2, naming the file).
+        check_params_files([n.get_fully_qualified_name() for n in nodes],
+                           params_files(sys.argv if args is None else args))
         if on_start is not None:
             code = on_start(nodes) or 0
         if code == 0:

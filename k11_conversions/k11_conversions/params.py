@@ -5,9 +5,19 @@ or choices); ``declare_parameters`` declares them all with ParameterDescriptors,
 reads them back into a dict, and raises ``ParameterError`` naming the parameter
 when a value is out of range, not one of the choices, or when the parameter
 file sets a key the node does not have (ROS would silently ignore it).
+
+It also refuses a parameter file (``--ros-args --params-file FILE``) none of
+whose node entries is this node (``k11_sim``, ``/k11_sim``, a wildcard such as
+``/**``): rcl would silently ignore it, e.g. a file keyed by the executable's
+name (``sim_node:``) or a typo (``k11_simm:``). In a process that runs several
+nodes through ``node_main.run_nodes`` (``k11_sim sim_lc``), a file needs an
+entry for one of them (``--params-file sim.yaml --params-file lc.yaml`` is
+fine). ``node_main.run_nodes`` checks it once every node of the process exists
+(``check_params_files``).
 """
+import re
 from dataclasses import dataclass
-from typing import Any, Dict, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
@@ -44,6 +54,78 @@ def _descriptor(p: Param) -> ParameterDescriptor:
             d.floating_point_range = [FloatingPointRange(from_value=float(lo),
                                                          to_value=float(hi), step=0.0)]
     return d
+
+
+def params_files(argv: Sequence[str]) -> List[str]:
+    """The ``--params-file`` paths of the ``--ros-args`` sections of ``argv``."""
+    files, in_ros, k = [], False, 0
+    argv = list(argv)
+    while k < len(argv):
+        arg = argv[k]
+        if arg == '--ros-args':
+            in_ros = True
+        elif arg == '--':
+            in_ros = False
+        elif in_ros and arg == '--params-file' and k + 1 < len(argv):
+            files.append(argv[k + 1])
+            k += 1
+        k += 1
+    return files
+
+
+def params_file_nodes(data: Any) -> List[str]:
+    """The node names a ROS 2 parameter file addresses: the key paths down to each
+    ``ros__parameters`` (``ns: {node: {ros__parameters: ...}}`` -> ``/ns/node``)."""
+    found: List[str] = []
+
+    def walk(mapping, prefix):
+        for key, value in mapping.items():
+            if key == 'ros__parameters':
+                found.append(prefix or '/')
+            elif isinstance(value, dict):
+                walk(value, f"{prefix}/{str(key).strip('/')}")
+    if isinstance(data, dict):
+        walk(data, '')
+    return found
+
+
+def _name_pattern(entry: str) -> 're.Pattern':
+    """rcl's node-name matching: '/**' any namespaces and name, '*' one token."""
+    parts = [t for t in entry.strip('/').split('/') if t]
+    regex = ''
+    for token in parts:
+        if token == '**':
+            regex += r'(?:/[^/]+)*'
+        else:
+            regex += '/' + '[^/]*'.join(re.escape(piece) for piece in token.split('*'))
+    return re.compile(f'^{regex or "/"}$')
+
+
+def entry_matches(entry: str, node_fqn: str) -> bool:
+    """Whether a parameter-file node entry (``k11_sim``, ``/ns/*``, ``/**``) addresses
+    the node with this fully qualified name."""
+    return bool(_name_pattern(entry).match(node_fqn))
+
+
+def check_params_files(node_fqns: Sequence[str], files: Sequence[str]) -> None:
+    """ParameterError naming the file and its keys when a parameter file has no entry
+    for any of ``node_fqns`` (the nodes of the process)."""
+    from k11_core.yamlfile import YamlFileError, load_mapping
+    for path in files:
+        try:
+            data = load_mapping(path, 'params file')
+        except YamlFileError as exc:
+            raise ParameterError(str(exc)) from None
+        entries = params_file_nodes(data)
+        if any(entry_matches(e, fqn) for e in entries for fqn in node_fqns):
+            continue
+        keys = ', '.join(map(str, data)) or 'none'
+        whom = (f"node '{node_fqns[0]}'" if len(node_fqns) == 1
+                else 'any node of this process (' + ', '.join(f"'{n}'" for n in node_fqns) + ')')
+        expected = ', '.join(f"'{n.rsplit('/', 1)[-1]}'" for n in node_fqns)
+        raise ParameterError(f"params file '{path}': no entry for {whom}; its top-level keys: "
+                             f"{keys}; expected {expected} (or a wildcard such as '/**') "
+                             'above ros__parameters')
 
 
 def declare_parameters(node, table: Sequence[Param]) -> Dict[str, Any]:

@@ -41,7 +41,7 @@ import can
 import numpy as np
 
 from k11_core.command_safety import CommandDecision, CommandSafety
-from k11_core.faults import CELLS_PER_STRING, WHEELS, FaultInjection, FaultKind
+from k11_core.faults import CELLS_PER_STRING, WHEELS, FaultInjection, FaultKind, check_stacking
 from k11_core.types import SensorReading
 
 from . import health as _health
@@ -439,6 +439,12 @@ class BridgeCore:
         """
         checked = checked_injection(fault, self.config.allow_fault_injection)
         with self._lock:
+            try:
+                # As the simulator: repeated injections of one id may not stack past
+                # the mode's allowed range.
+                check_stacking(checked, self._faults.active())
+            except ValueError as exc:
+                raise FaultInjectionRefused(str(exc)) from None
             injection_id = self._faults.add(
                 checked, lambda: self._pack_voltage_v(self.clock() if now_s is None else now_s))
         if checked.parsed.mode.kind is not FaultKind.SENSOR:

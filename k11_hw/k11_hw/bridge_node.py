@@ -27,10 +27,12 @@ import rclpy.logging
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from k11_conversions import topics
 from k11_conversions.convert import seconds_to_time, sensors_to_msg
+from k11_conversions.fault_service import clear_faults
+from k11_conversions.fault_service import describe as describe_injection
+from k11_conversions.fault_service import injection_from_request
 from k11_conversions.mirrors import sensor_mirrors
 from k11_conversions.node_main import run_nodes
 from k11_conversions.params import Param, declare_parameters
-from k11_core.faults import FaultInjection
 from k11_msgs.msg import Sensors, WheelCommand
 from k11_msgs.srv import ClearFaults, InjectFault
 from rclpy.lifecycle import Node as LifecycleNode
@@ -255,25 +257,29 @@ class BridgeNode(LifecycleNode):
 
     # ------------------------------------------------------------ services
     def _on_inject_fault(self, request, response):
-        fault = FaultInjection(request.fault_id, request.magnitude,
-                               max(float(request.onset_time_s), 0.0), int(request.progression),
-                               request.growth_rate_per_s)
+        """The request as k11_conversions.fault_service reads it, as the simulator
+        does (a past or NaN onset means now), then the bridge's own checks (what
+        its hardware can inject, stacking on what it holds)."""
         try:
+            fault = injection_from_request(request, self._now_s())
             response.injection_id = self.core.inject_fault(fault)
-        except FaultInjectionRefused as exc:
+        except (ValueError, FaultInjectionRefused) as exc:
             response.success, response.message, response.injection_id = False, str(exc), 0
             self.get_logger().warning(f'inject_fault refused: {exc}')
             return response
         response.success = True
-        response.message = (f'{request.fault_id} scheduled at {request.onset_time_s:g} s '
-                            f'(injection {response.injection_id})')
-        self.get_logger().warning(response.message)
+        response.message = f'{describe_injection(fault)} (injection {response.injection_id})'
+        self.get_logger().warning(f'inject_fault: {response.message}')
         return response
 
     def _on_clear_faults(self, request, response):
-        response.cleared_count = self.core.clear_faults(request.fault_id)
-        response.success = True
-        response.message = f'cleared {response.cleared_count} fault(s)'
+        response.success, response.cleared_count, response.message = clear_faults(
+            request.fault_id, self.core.clear_faults)
+        # (rclpy refuses one call site logging at two severities: two calls.)
+        if response.success:
+            self.get_logger().info(f'clear_faults: {response.message}')
+        else:
+            self.get_logger().warning(f'clear_faults: {response.message}')
         return response
 
 

@@ -130,7 +130,14 @@ class LcNode(Node):
 
     # -- inputs ---------------------------------------------------------------
     def _on_sensors(self, msg: Sensors):
-        reading = msg_to_sensors(msg)
+        try:
+            reading = msg_to_sensors(msg)
+        except ValueError as exc:
+            # A malformed sample from a third-party publisher: refused, not fatal;
+            # the stale timer stops the rover if no good one follows.
+            self.get_logger().error(f'sensor sample refused: {exc}',
+                                    throttle_duration_sec=2.0)
+            return
         command, status = self.lc.step(reading, max(self._now_s(), reading.stamp_s))
         self._publish(command, status, reading.stamp_s)
 

@@ -27,19 +27,21 @@ CAN timeout); then the wheels are commanded to zero, logged.
 import math
 import time
 
-import numpy as np
 from k11_conversions import topics
 from k11_conversions.convert import (seconds_to_time, sensors_batch_msg, sensors_to_msg,
                                      time_to_seconds, truth_to_msg)
+from k11_conversions.fault_service import clear_faults
+from k11_conversions.fault_service import describe as describe_injection
+from k11_conversions.fault_service import injection_from_request
 from k11_conversions.mirrors import odometry_msg, sensor_mirrors
 from k11_conversions.node_main import quiet_publisher, quiet_subscription, run_node
 from k11_conversions.params import Param, ParameterError, declare_parameters
 from k11_conversions.sync import counts_fields
 from k11_core.command_safety import CommandSafety, SafetyLimits
-from k11_core.faults import FaultInjection, Progression
 from k11_core.rover import Simulator, load_rover_parameters, load_scenario
 from k11_core.sync import DEFAULT_BLOCK_PERIOD_S, BlockCoordinator, block_end_s
 from k11_core.timing import PeriodicGate
+from k11_core.types import per_string_mean
 from k11_msgs.msg import GroundTruth, Sensors, SensorsBatch, SyncAck, SyncBlock, WheelCommand
 from k11_msgs.srv import ClearFaults, InjectFault
 from nav_msgs.msg import Odometry
@@ -114,7 +116,10 @@ class SimNode(Node):
             try:
                 scenario = load_scenario(cfg['scenario_file'])
             except (OSError, ValueError) as exc:
-                raise ParameterError(f"scenario_file '{cfg['scenario_file']}': {exc}") from exc
+                # One line naming the file and the key (k11_core.yamlfile / scenario).
+                text = ' '.join(str(exc).split())
+                raise ParameterError(text if cfg['scenario_file'] in text else
+                                     f"scenario_file '{cfg['scenario_file']}': {text}") from None
         # A scenario may carry parameter overrides of its own; the file goes on top.
         try:
             rover = load_rover_parameters(cfg['rover_parameters_file'],
@@ -255,29 +260,32 @@ class SimNode(Node):
             self.get_logger().info(f'wheel commands again at t={self.sim.t_s:.2f} s')
 
     def _on_inject_fault(self, request, response):
-        onset = request.onset_time_s if math.isfinite(request.onset_time_s) else math.nan
+        """The request as k11_conversions.fault_service reads it (a past or NaN onset
+        means now; beyond MAX_TIME_S refused), then the simulator's own checks
+        (stacking on the faults it holds). Ids are monotonic, never reused."""
         try:
-            fault = FaultInjection.checked(request.fault_id, request.magnitude,
-                                           max(onset, self.sim.t_s), request.progression,
-                                           request.growth_rate_per_s)
-            self.sim.inject(fault)
+            fault = injection_from_request(request, self.sim.t_s)
+            injection_id = self.sim.inject(fault)
         except ValueError as exc:
             response.success = False
             response.message = str(exc)
+            response.injection_id = 0
             self.get_logger().warning(f'inject_fault refused: {exc}')
             return response
         response.success = True
-        response.injection_id = len(self.sim.faults)
-        response.message = (f'{fault.fault_id} magnitude {fault.magnitude:g} '
-                            f"{fault.parsed.mode.unit} at t={fault.onset_time_s:.2f} s "
-                            f"({Progression(fault.progression).name.lower()})")
+        response.injection_id = injection_id
+        response.message = f'{describe_injection(fault)} (injection {injection_id})'
         self.get_logger().info(f'inject_fault: {response.message}')
         return response
 
     def _on_clear_faults(self, request, response):
-        response.cleared_count = self.sim.clear_faults(request.fault_id)
-        response.success = True
-        response.message = f'cleared {response.cleared_count} fault(s)'
+        response.success, response.cleared_count, response.message = clear_faults(
+            request.fault_id, self.sim.clear_faults)
+        # (rclpy refuses one call site logging at two severities: two calls.)
+        if response.success:
+            self.get_logger().info(f'clear_faults: {response.message}')
+        else:
+            self.get_logger().warning(f'clear_faults: {response.message}')
         return response
 
     # -- sync blocks ----------------------------------------------------------
@@ -439,12 +447,10 @@ class SimNode(Node):
         self._last_publish_wall = time.monotonic()
 
     def _publish_mirrors(self, reading, truth):
-        per_string = len(truth.cell_soc) // 2
         mirrors = sensor_mirrors(
             reading, self._rover.encoder_counts_per_rev, self._rover.cell_cmax_c / 3600.0,
             string_current_a=truth.string_current_a,
-            string_soc=[float(np.mean(truth.cell_soc[k * per_string:(k + 1) * per_string]))
-                        for k in range(2)])
+            string_soc=per_string_mean(truth.cell_soc))
         for pub, msg in zip(self._pub_battery, mirrors.batteries):
             self._send(pub, msg)
         self._send(self._pub_imu, mirrors.imu)

@@ -69,7 +69,10 @@ def test_fault_service_validates_and_ground_truth_shows_the_fault(start_node, pr
                     InjectFault.Request(fault_id='parasitic_load', magnitude=0.5,
                                         onset_time_s=1.0))
     assert ok.success, ok.message
-    assert probe.spin_until(lambda: truth and truth[-1].active_faults), sim.output()
+    # The truth at the onset itself shows the fault scheduled but not yet drawn (the
+    # step that ends there began before it): look one step later.
+    assert probe.spin_until(lambda: truth and truth[-1].active_faults and time_to_seconds(
+        truth[-1].header.stamp) > truth[-1].active_faults[0].onset_time_s + 0.01), sim.output()
     last = truth[-1]
     assert [f.fault_id for f in last.active_faults] == ['parasitic_load']
     assert last.parasitic_current_a == pytest.approx(0.5, rel=1e-6)

@@ -13,7 +13,7 @@ launch:
 - arg: {name: scenario_file, default: "$(find-pkg-share k11_core)/scenarios/nominal.yaml",
         description: "scenario YAML (initial SOC, duration, faults)"}
 - arg: {name: max_sim_time, default: "30000.0", description: "stop stepping at this simulated time, s"}
-- arg: {name: controller, default: auto, description: "locomotion control law: auto | proportional"}
+- arg: {name: controller, default: auto, description: "locomotion control law: auto | proportional | friction_robust"}
 - arg: {name: truth_rate_hz, default: "1.0", description: "rate of /k11/ground_truth, Hz"}
 - arg: {name: sync_participants, default: "k11_recorder",
         description: "comma-separated names the simulator waits for at each block"}

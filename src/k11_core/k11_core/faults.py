@@ -22,6 +22,17 @@ Magnitude semantics (the unit is in each mode's ``unit``):
 Progression: ``ABRUPT`` applies the magnitude at onset. ``PROGRESSIVE`` starts
 at the healthy value and moves towards the magnitude at ``growth_rate_per_s``
 (magnitude units per second), so a fault can grow slowly from onset.
+
+Several injections of one fault id stack once in force, as the simulator
+applies them (``combined_magnitude``: friction, driver and scale factors
+multiply, currents, biases and drifts add, capacity losses compound,
+rheostats are in parallel). An injection whose combined magnitude with those
+already held would leave the mode's allowed range is refused
+(``check_stacking``); clear the others first to replace one.
+
+Times: a scenario's durations and onsets, and any onset the simulator holds,
+are at most ``MAX_TIME_S`` (1e7 s, about 116 days of simulated time); an
+InjectFault onset at most ``MAX_TIME_S`` after now.
 """
 from __future__ import annotations
 
@@ -120,6 +131,10 @@ class FaultMode:
 
 
 _INF = math.inf
+
+MAX_TIME_S = 1.0e7
+"""Longest time, s, a scenario or fault request may name: a duration, an onset (in
+simulated time), or how far ahead of now an InjectFault onset lies (~116 days)."""
 
 FAULT_MODES: Dict[str, FaultMode] = {m.mode: m for m in (
     FaultMode('capacity_fade', FaultKind.COMPONENT, TargetKind.CELL, 'fraction', 0.0,
@@ -229,6 +244,8 @@ def validate_magnitude(fault: FaultId, magnitude: float) -> float:
     """Return the magnitude as float, or raise FaultMagnitudeError saying why."""
     if not fault.mode.has_magnitude:
         return 0.0
+    if isinstance(magnitude, (str, bytes, bool)):
+        raise FaultMagnitudeError(f'{fault.text}: magnitude {magnitude!r} is not a number')
     try:
         value = float(magnitude)
     except (TypeError, ValueError) as exc:
@@ -273,19 +290,22 @@ class FaultInjection:
         """Build an injection after validating every field (raises ValueError)."""
         parsed = parse_fault_id(fault_id)
         value = validate_magnitude(parsed, magnitude)
-        if not math.isfinite(float(onset_time_s)) or onset_time_s < 0.0:
+        onset = _real(fault_id, 'onset_time_s', onset_time_s)
+        if not math.isfinite(onset) or onset < 0.0:
             raise ValueError(f'{fault_id}: onset_time_s must be finite and >= 0, '
                              f'got {onset_time_s}')
         try:
+            if isinstance(progression, (str, bytes)) or int(progression) != progression:
+                raise ValueError('not an integer')
             prog = Progression(int(progression))
-        except ValueError as exc:
+        except (TypeError, ValueError) as exc:
             raise ValueError(f'{fault_id}: progression must be 0 (abrupt) or 1 (progressive), '
-                             f'got {progression}') from exc
-        rate = float(growth_rate_per_s)
+                             f'got {progression!r}') from exc
+        rate = _real(fault_id, 'growth_rate_per_s', growth_rate_per_s)
         if prog is Progression.PROGRESSIVE and (not math.isfinite(rate) or rate == 0.0):
             raise ValueError(f'{fault_id}: a progressive fault needs a finite non-zero '
                              f'growth_rate_per_s, got {growth_rate_per_s}')
-        return cls(parsed.text, value, float(onset_time_s), prog, rate)
+        return cls(parsed.text, value, onset, prog, rate)
 
     @property
     def parsed(self) -> FaultId:
@@ -306,3 +326,52 @@ class FaultInjection:
         if grown >= abs(span):
             return self.magnitude
         return healthy + math.copysign(grown, span)
+
+
+def _real(fault_id: str, name: str, value) -> float:
+    """A real number (int, float, numpy number); ValueError for strings, bools, None."""
+    if isinstance(value, (str, bytes, bool)) or value is None:
+        raise ValueError(f'{fault_id}: {name} {value!r} is not a number')
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'{fault_id}: {name} {value!r} is not a number') from None
+
+
+def combined_magnitude(mode: FaultMode, magnitudes) -> Optional[float]:
+    """The magnitude in force when injections of one fault id with these (final)
+    magnitudes are all in force, as the simulator combines them; None for modes
+    that do not stack (no magnitude, or charge_depletion: each sets the SOC)."""
+    values = [float(m) for m in magnitudes]
+    name = mode.mode
+    if not mode.has_magnitude or name == 'charge_depletion' or not values:
+        return None
+    if name in ('capacity_fade', 'pack_capacity_fade'):
+        return 1.0 - math.prod(1.0 - v for v in values)
+    if name in ('parasitic_load', 'sensor_bias', 'sensor_drift'):
+        return math.fsum(values)
+    if name == 'parasitic_resistance':
+        conductance = math.fsum(1.0 / v for v in values if v > 0.0 and not math.isinf(v))
+        return _INF if conductance == 0.0 else 1.0 / conductance
+    # motor_friction, motor_driver_degradation, sensor_scale: factors multiply
+    return math.prod(values)
+
+
+def check_stacking(new: 'FaultInjection', held) -> None:
+    """Refuse (FaultMagnitudeError) ``new`` when, with the injections of the same
+    fault id already ``held``, the combined magnitude would leave the allowed range."""
+    same = [f for f in held if f.fault_id == new.fault_id]
+    if not same:
+        return
+    mode = new.parsed.mode
+    combined = combined_magnitude(mode, [f.magnitude for f in same] + [new.magnitude])
+    if combined is None:
+        return
+    lo, hi = mode.allowed_range
+    if lo <= combined <= hi and (math.isfinite(combined) or combined == hi == _INF):
+        return
+    held_text = ', '.join(f'{f.magnitude:g}' for f in same)
+    raise FaultMagnitudeError(
+        f'{new.fault_id}: magnitude {new.magnitude:g} stacks with the {len(same)} other '
+        f'injection(s) of this id ({held_text}) to {combined:g} {mode.unit}, outside the '
+        f'allowed range [{lo}, {hi}]')

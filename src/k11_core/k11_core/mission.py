@@ -14,10 +14,15 @@ A mission file is YAML::
       ...
 
 Coordinates are metres in the local ENU frame of w0 (x east, y north).
-``load_mission`` validates everything and raises ``MissionError`` naming the
-offending field. Tour helpers compute exact shortest open paths (start at w0,
-visit every chosen waypoint once, end anywhere) by dynamic programming over
-subsets (Held-Karp, O(2^n n^2); n = 10 takes milliseconds).
+``load_mission`` validates everything and raises ``MissionError``, one line
+naming the file and the offending field; the file is read strictly
+(``k11_core.yamlfile``: not UTF-8, duplicate keys and an empty file are
+refused; ``1e3`` is a number, a quoted ``"3"`` a string and refused). Tour
+helpers compute exact shortest open paths (start at w0, visit every chosen
+waypoint once, end anywhere) by dynamic programming over subsets (Held-Karp,
+O(2^n n^2); n = 10 takes 0.1 s, n = 16 about 5 s); more than
+``MAX_EXACT_TOUR_WAYPOINTS`` (16) waypoints raise ``TourTooLargeError`` (the
+time and memory double with every waypoint).
 """
 from __future__ import annotations
 
@@ -27,10 +32,9 @@ from dataclasses import dataclass
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
-import yaml
 
 MAX_EXACT_TOUR_WAYPOINTS = 16
-"""Largest waypoint count the exact subset DP accepts (2^16 * 16 labels)."""
+"""Largest waypoint count the exact subset DP accepts (2^16 * 16 labels, ~5 s)."""
 
 REFERENCE_MISSION_PATH = os.path.join(
     os.path.dirname(os.path.abspath(__file__)), 'data', 'missions', 'reference_mission.yaml')
@@ -38,6 +42,10 @@ REFERENCE_MISSION_PATH = os.path.join(
 
 class MissionError(ValueError):
     """A mission (file or dict) that is malformed; the message says what is wrong."""
+
+
+class TourTooLargeError(ValueError):
+    """More waypoints than the exact tour solver takes (MAX_EXACT_TOUR_WAYPOINTS)."""
 
 
 @dataclass(frozen=True)
@@ -86,9 +94,19 @@ class Mission:
 
 
 def _number(value: Any, where: str, allow_negative: bool = True) -> float:
+    if isinstance(value, str):
+        try:
+            float(value)
+        except ValueError:
+            raise MissionError(f'{where}: expected a number, got {value!r}') from None
+        raise MissionError(f'{where}: expected a number, got the quoted string {value!r} '
+                           '(write numbers unquoted)')
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise MissionError(f'{where}: expected a number, got {value!r}')
-    out = float(value)
+    try:
+        out = float(value)
+    except OverflowError:
+        out = math.inf
     if not math.isfinite(out):
         raise MissionError(f'{where}: must be finite, got {value!r}')
     if not allow_negative and out < 0.0:
@@ -126,11 +144,16 @@ def _waypoint(entry: Mapping, where: str, reward_required: bool) -> Waypoint:
                     _number(entry.get('reward', 0.0), f'{where}.reward', allow_negative=False))
 
 
-def mission_from_dict(data: Mapping, source: str = '<dict>') -> Mission:
-    """Build and validate a Mission from a parsed YAML mapping (raises MissionError)."""
+def mission_from_dict(data: Mapping, source: str = '<dict>',
+                      default_name: Optional[str] = None) -> Mission:
+    """Build and validate a Mission from a parsed YAML mapping (raises MissionError;
+    messages start with ``source``). ``default_name``: the name when the mapping has
+    none (default: ``source``'s file name)."""
     top = ('name', 'cruise_speed_m_s', 'gps_origin', 'start', 'waypoints')
     _check_keys(data, top, ('start', 'waypoints'), source)
-    name = data.get('name', os.path.splitext(os.path.basename(source))[0])
+    if default_name is None:
+        default_name = os.path.splitext(os.path.basename(source))[0]
+    name = data.get('name', default_name)
     if not isinstance(name, str) or not name:
         raise MissionError(f'{source}: name must be a non-empty string, got {name!r}')
     speed = _number(data.get('cruise_speed_m_s', 0.5), f'{source}: cruise_speed_m_s')
@@ -165,15 +188,15 @@ def mission_from_dict(data: Mapping, source: str = '<dict>') -> Mission:
 
 
 def load_mission(path: str) -> Mission:
-    """Read and validate a mission YAML file (raises MissionError, or OSError if unreadable)."""
-    with open(path, 'r', encoding='utf-8') as handle:
-        try:
-            data = yaml.safe_load(handle)
-        except yaml.YAMLError as exc:
-            raise MissionError(f'{path}: not valid YAML: {exc}') from exc
-    if data is None:
-        raise MissionError(f'{path}: empty file')
-    return mission_from_dict(data, source=path)
+    """Read and validate a mission YAML file; MissionError, one line naming the file
+    and the field: unreadable, not UTF-8, not YAML, a duplicate key, empty, or bad."""
+    from .yamlfile import YamlFileError, load_mapping
+    try:
+        data = load_mapping(path, 'mission')
+    except YamlFileError as exc:
+        raise MissionError(str(exc)) from None
+    return mission_from_dict(data, source=f"mission '{path}'",
+                             default_name=os.path.splitext(os.path.basename(path))[0])
 
 
 def load_reference_mission() -> Mission:
@@ -206,7 +229,8 @@ def shortest_open_tour(mission: Mission,
     if n == 0:
         return 0.0, ()
     if n > MAX_EXACT_TOUR_WAYPOINTS:
-        raise ValueError(f'{n} waypoints: exact tour limited to {MAX_EXACT_TOUR_WAYPOINTS}')
+        raise TourTooLargeError(f'{n} waypoints: the exact shortest tour takes at most '
+                                f'{MAX_EXACT_TOUR_WAYPOINTS}')
     pts = np.array([[mission.waypoint(i).x_m, mission.waypoint(i).y_m] for i in chosen])
     start = np.array([mission.start.x_m, mission.start.y_m])
     leg = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))

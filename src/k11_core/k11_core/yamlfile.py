@@ -5,9 +5,16 @@ missions, rover parameters, graph files).
 line): a missing or unreadable file, bytes that are not UTF-8, bad YAML, a
 duplicate key at any depth (YAML would silently keep the last), an empty file,
 and a top level that is not a mapping.
+
+Numbers: PyYAML reads YAML 1.1, where a plain ``1e4`` or ``1.0e300`` (an
+exponent without a sign) is a *string*. This loader also reads such plain
+scalars as floats (YAML 1.2's float notation), so ``duration_s: 1e4`` is the
+number 10000.0. Only unquoted scalars are affected: a quoted ``"0.1"`` stays a
+string, and the loaders refuse a string where they expect a number.
 """
 from __future__ import annotations
 
+import re
 from typing import Any, Dict
 
 import yaml
@@ -40,6 +47,12 @@ def _construct_unique_mapping(loader, node, deep=False):
 
 _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
                                  _construct_unique_mapping)
+
+# YAML 1.2 float notation that YAML 1.1 reads as a string: an exponent without a
+# sign, or without a fractional dot (1e4, 1.0e300, 2E-3, .5e1). Plain scalars only.
+_FLOAT_EXPONENT = re.compile(r'^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$')
+_UniqueKeyLoader.add_implicit_resolver('tag:yaml.org,2002:float', _FLOAT_EXPONENT,
+                                       list('-+0123456789.'))
 
 
 def one_line(text: str) -> str:

@@ -8,7 +8,7 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ..faults import FaultInjection, FaultKind
+from ..faults import MAX_TIME_S, FaultInjection, FaultKind, check_stacking, parse_fault_id
 from ..sensor_faults import SensorFaultInjector
 from ..types import SensorReading, validate_wheel_command
 from . import kernels as K
@@ -102,6 +102,8 @@ class Simulator:
         self._n_seen = 0
         self.last_command = np.zeros(4)
         self.last_command_warning = ''
+        self._last_injection_id = 0
+        self._injection_ids: Dict[int, FaultInjection] = {}
         for f in faults:
             self.inject(f)
 
@@ -119,27 +121,57 @@ class Simulator:
         return list(self._component) + self._sensor_faults.faults
 
     # ---------------------------------------------------------------- faults
-    def inject(self, fault: FaultInjection) -> None:
-        """Add a component or sensor fault (validated; ValueError with the reason)."""
+    def inject(self, fault: FaultInjection) -> int:
+        """Add a component or sensor fault; returns its injection id.
+
+        Validated (ValueError with the reason): the catalogue checks, an onset
+        of at most ``MAX_TIME_S`` s, and stacking: with the injections of the
+        same fault id already held, the combined magnitude must stay in the
+        mode's allowed range (``faults.check_stacking``). Injection ids are
+        1, 2, ... in the order of injection and never reused, also not after
+        ``clear_faults``.
+        """
         if not isinstance(fault, FaultInjection):
             raise ValueError(f'expected a FaultInjection, got {type(fault).__name__}')
         f = FaultInjection.checked(fault.fault_id, fault.magnitude, fault.onset_time_s,
                                    fault.progression, fault.growth_rate_per_s)
+        if f.onset_time_s > MAX_TIME_S:
+            raise ValueError(f'{f.fault_id}: onset_time_s {f.onset_time_s:g} s is beyond the '
+                             f"simulator's limit of {MAX_TIME_S:g} s")
+        try:
+            check_stacking(f, self.faults)
+        except ValueError as exc:
+            raise type(exc)(f'{exc}; clear it first (clear_faults) to replace it') from None
+        self._last_injection_id += 1
+        injection_id = self._last_injection_id
+        self._injection_ids[injection_id] = f
         if f.parsed.mode.kind is FaultKind.SENSOR:
             self._sensor_faults.inject(f)
-            return
+            return injection_id
         self._component.append(f)
         self._rebuild()
         if f.parsed.mode.mode == 'charge_depletion' and f.onset_time_s <= self.t_s + K.TOL_T:
             K.set_pack_soc(self.x, self.model.pv, f.magnitude)   # "pack starts at SOC m"
             refresh_voltages(self.x, self.model.pv)
+        return injection_id
+
+    @property
+    def injections(self) -> Dict[int, FaultInjection]:
+        """Injection id -> the fault, for the faults held now."""
+        return dict(self._injection_ids)
 
     def clear_faults(self, fault_id: str = '') -> int:
-        """Remove faults with this id (all when empty); returns how many were removed."""
+        """Remove faults with this id (all when empty); returns how many were removed.
+
+        An id that is not in the catalogue raises UnknownFaultError (a ValueError)."""
+        if fault_id:
+            parse_fault_id(fault_id)
         keep = [f for f in self._component if fault_id and f.fault_id != fault_id]
         removed = len(self._component) - len(keep)
         self._component = keep
         self._rebuild()
+        self._injection_ids = {k: f for k, f in self._injection_ids.items()
+                               if fault_id and f.fault_id != fault_id}
         return removed + self._sensor_faults.clear(fault_id)
 
     def _rebuild(self) -> None:

@@ -6,7 +6,6 @@ seed: 1
 duration_s: 18000.0
 sensor_rate_hz: 20.0
 cruise_speed_m_s: 0.5
-locomotion: proportional
 parameters: {}
 stop_on: [battery_eod]
 faults:
