@@ -59,13 +59,13 @@ it does not matter):
 Every problem is a :class:`GraphError` with a one-line message naming the file,
 the entry (``launch[INDEX]`` with its tag and name) and the problem.
 """
+import json
+import math
 import os
 import re
 import shlex
 import shutil
 from dataclasses import dataclass, field, replace
-import json
-import math
 
 import yaml
 
@@ -231,7 +231,7 @@ class _Parser:
             self.fail("'include' is outside the K11 graph subset (arg, node, executable): "
                       'put the included entries into this file')
         if tag not in _TAGS:
-            self.fail(f"unknown tag {tag!r} (the K11 graph subset has arg, node, executable)")
+            self.fail(f'unknown tag {tag!r} (the K11 graph subset has arg, node, executable)')
         self.where += f' ({tag} {_entry_name(tag, body)!r})'
         if not isinstance(body, dict):
             required = ' and '.join(_TAGS[tag][0])
@@ -461,8 +461,8 @@ class _Parser:
                 continue
             for key in item:
                 if key not in ('name', 'value'):
-                    self.fail(f"param[{k}]: unknown key {key!r} (a param has name and value, "
-                              f"or from)")
+                    self.fail(f'param[{k}]: unknown key {key!r} (a param has name and value, '
+                              f'or from)')
             for key in ('name', 'value'):
                 if key not in item:
                     self.fail(f'param[{k}]: missing required key {key!r}')

@@ -59,8 +59,15 @@ sys.path.insert(0, TOOLS)
 
 import numpy as np  # noqa: E402
 
-from k11_graph import (GraphError, check_executables, command_line, load_graph,  # noqa: E402
-                       process_env, replace_role, to_yaml)
+from k11_graph import (  # noqa: E402
+    GraphError,
+    check_executables,
+    command_line,
+    load_graph,
+    process_env,
+    replace_role,
+    to_yaml,
+)
 from k11_supervise import ProcessSupervisor, ProgressWatch  # noqa: E402
 
 DEFAULT_GRAPH = os.path.join(TOOLS, 'graphs', 'reference.launch.yaml')
@@ -128,7 +135,7 @@ def parse_args(argv):
                    help='a run whose simulated time does not advance for this much wall '
                         'time is stopped, naming the node it waits for, s (exit 4)')
     p.add_argument('--oracle-diagnosis', type=float, default=None, metavar='DELAY_S',
-                   help='publish a perfect diagnosis (the simulator\'s true faults, status '
+                   help="publish a perfect diagnosis (the simulator's true faults, status "
                         'IDENTIFIED, diagnoser "oracle") DELAY_S after each onset; it takes '
                         'effect at the next sync block; isolates LC/PX/DM evaluation from '
                         'diagnosis errors (default: off)')
@@ -138,7 +145,7 @@ def parse_args(argv):
     for role in ROLES:
         p.add_argument(f'--{role}', nargs='+', metavar='PKG EXE | CMD', default=None,
                        help=f'run this {role.upper()} node as process k11_{role} (added, or in '
-                            f'place of the graph\'s): a package and executable, or one quoted '
+                            f"place of the graph's): a package and executable, or one quoted "
                             f'command line; it joins the sync point as k11_{role} unless '
                             f'--no-sync {role}')
     p.add_argument('--no-sync', action='append', default=[], choices=ROLES, metavar='ROLE',
@@ -329,6 +336,8 @@ os.umask(_UMASK)
 # ----------------------------------------------------------------------------
 def make_runner_node(args, mission, order, speed):
     import rclpy
+    from nav_msgs.msg import Odometry
+
     from k11_conversions import topics
     from k11_conversions.convert import seconds_to_time, time_to_seconds
     from k11_conversions.node_main import quiet_subscription
@@ -337,9 +346,15 @@ def make_runner_node(args, mission, order, speed):
     from k11_core.report import COLUMN, samples_row
     from k11_core.timing import PeriodicGate
     from k11_core.types import per_string_mean
-    from k11_msgs.msg import (Diagnosis, FaultCandidate, GroundTruth, MissionProgress,
-                              SyncAck, SyncBlock, WaypointList)
-    from nav_msgs.msg import Odometry
+    from k11_msgs.msg import (
+        Diagnosis,
+        FaultCandidate,
+        GroundTruth,
+        MissionProgress,
+        SyncAck,
+        SyncBlock,
+        WaypointList,
+    )
 
     class OracleDiagnoser:
         """A perfect diagnoser from ground truth, for evaluating the rest of the graph."""
@@ -521,6 +536,7 @@ def domain_is_busy(domain_id):
     domain. Looked for with a bare node before the runner's own exists, so nothing of
     this run reaches the other graph."""
     import rclpy
+
     from k11_conversions import topics
     from k11_conversions.node_main import make_executor
     context = rclpy.Context()
@@ -560,7 +576,7 @@ def main(argv=None):
 
     if domain_is_busy(args.domain_id):
         print(f'run_mission: ROS domain {args.domain_id} already carries a /k11/sensors '
-              'publisher (another rover or simulator): refusing to mix two rovers\' data; '
+              "publisher (another rover or simulator): refusing to mix two rovers' data; "
               'choose another --domain-id', file=sys.stderr)
         return EXIT_USAGE
     try:
@@ -572,6 +588,7 @@ def main(argv=None):
         return EXIT_USAGE
 
     import rclpy
+
     from k11_conversions.node_main import make_executor
     rclpy.init(domain_id=args.domain_id)
     node, runner = make_runner_node(args, mission, order, speed)
@@ -608,7 +625,7 @@ def main(argv=None):
                 if runner.other_rover_seen():
                     end_reason = (f'ROS domain {args.domain_id} carries another /k11/sensors '
                                   'or sync publisher (another rover or simulator): stopped so '
-                                  'two rovers\' data do not mix; choose another --domain-id')
+                                  "two rovers' data do not mix; choose another --domain-id")
                     exit_code = EXIT_USAGE
                     break
             if runner.end_reason:

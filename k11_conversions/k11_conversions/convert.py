@@ -11,6 +11,7 @@ from typing import Iterable
 
 import numpy as np
 from builtin_interfaces.msg import Time
+
 from k11_core.types import ARRAY_FIELDS, SCALAR_FIELDS, SensorReading
 from k11_msgs.msg import ActiveFault, EolEvent, GroundTruth, Sensors, WheelCommand
 

@@ -6,9 +6,10 @@ from dataclasses import dataclass
 from typing import List, Optional, Sequence
 
 import numpy as np
-from k11_core.types import STRING_SLICES, SensorReading
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSatFix, NavSatStatus
+
+from k11_core.types import STRING_SLICES, SensorReading
 
 from .convert import seconds_to_time
 

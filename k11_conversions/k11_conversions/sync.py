@@ -9,9 +9,10 @@ and the topic map).
 import time
 from typing import Callable, Iterable, Optional
 
+from rclpy.clock import Clock, ClockType
+
 from k11_core.sync import ParticipantGate, PublicationCounter
 from k11_msgs.msg import SyncAck, SyncBlock
-from rclpy.clock import Clock, ClockType
 
 from . import topics
 from .convert import seconds_to_time, time_to_seconds

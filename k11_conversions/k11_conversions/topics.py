@@ -1,6 +1,5 @@
 """Topic and service names of the K11 graph and the QoS of each stream."""
-from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile,
-                       QoSReliabilityPolicy)
+from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile, QoSReliabilityPolicy
 
 NS = '/k11'
 SENSORS = f'{NS}/sensors'

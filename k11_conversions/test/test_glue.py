@@ -7,8 +7,18 @@ from builtin_interfaces.msg import Time
 from rclpy.qos import QoSDurabilityPolicy, QoSReliabilityPolicy
 
 from k11_conversions import topics
-from k11_conversions.convert import msg_to_sensors, seconds_to_time, sensors_to_msg, time_to_seconds
-from k11_conversions.params import Param, ParameterError, declare_parameters, parameter_table_markdown
+from k11_conversions.convert import (
+    msg_to_sensors,
+    seconds_to_time,
+    sensors_to_msg,
+    time_to_seconds,
+)
+from k11_conversions.params import (
+    Param,
+    ParameterError,
+    declare_parameters,
+    parameter_table_markdown,
+)
 from k11_conversions.sync import counts_fields
 from k11_core.types import SensorReading
 

@@ -4,8 +4,13 @@ import math
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
-from k11_conversions.plans import (goals_to_msg, msg_to_goals, msg_to_plan, plan_to_msg,
-                                   plan_waypoints_to_msg)
+from k11_conversions.plans import (
+    goals_to_msg,
+    msg_to_goals,
+    msg_to_plan,
+    plan_to_msg,
+    plan_waypoints_to_msg,
+)
 from k11_core.lc import PlanWaypoint
 from k11_core.mission import load_reference_mission, shortest_open_tour
 from k11_msgs.msg import Waypoint, WaypointList

@@ -25,19 +25,19 @@ import time
 import rclpy
 import rclpy.logging
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.lifecycle import Node as LifecycleNode
+from rclpy.lifecycle import State, TransitionCallbackReturn
+from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSatFix
+
 from k11_conversions import topics
 from k11_conversions.convert import seconds_to_time, sensors_to_msg
-from k11_conversions.fault_service import clear_faults
+from k11_conversions.fault_service import clear_faults, injection_from_request
 from k11_conversions.fault_service import describe as describe_injection
-from k11_conversions.fault_service import injection_from_request
 from k11_conversions.mirrors import sensor_mirrors
 from k11_conversions.node_main import run_nodes
 from k11_conversions.params import Param, declare_parameters
 from k11_msgs.msg import Sensors, WheelCommand
 from k11_msgs.srv import ClearFaults, InjectFault
-from rclpy.lifecycle import Node as LifecycleNode
-from rclpy.lifecycle import State, TransitionCallbackReturn
-from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSatFix
 
 from .bridge import BridgeConfig, BridgeCore, BridgeOpenError, FaultInjectionRefused
 

@@ -26,7 +26,7 @@ from typing import Dict, List, Optional
 import can
 import numpy as np
 
-from k11_core.faults import CELLS_PER_STRING, FaultInjection, WHEELS
+from k11_core.faults import CELLS_PER_STRING, WHEELS, FaultInjection
 from k11_core.types import SensorReading
 
 from .bridge import check_multicast_allowed

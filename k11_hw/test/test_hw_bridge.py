@@ -6,11 +6,19 @@ import re
 import can
 import numpy as np
 import pytest
-
 from hw_helpers import FlakyBus, random_reading, unique_channel
+
 from k11_core.faults import FaultInjection, all_fault_ids
-from k11_hw.bridge import (CAN_ERR_BUSOFF, ERROR, OK, WARN, BridgeConfig, BridgeCore,
-                           BridgeOpenError, FaultInjectionRefused)
+from k11_hw.bridge import (
+    CAN_ERR_BUSOFF,
+    ERROR,
+    OK,
+    WARN,
+    BridgeConfig,
+    BridgeCore,
+    BridgeOpenError,
+    FaultInjectionRefused,
+)
 from k11_hw.phone import PhoneSample, PhoneSender, pack_phone_datagram
 from k11_hw.protocol import MODE_DISABLE, MODE_ENABLE, K11Protocol
 

@@ -11,28 +11,26 @@ import time
 import can
 import numpy as np
 import pytest
-
-import rclpy  # noqa: E402  (needs the built workspace: run through ./k11 test)
-
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from hw_helpers import unique_channel  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
 from k11_conversions import topics  # noqa: E402
 from k11_conversions.convert import wheel_command_msg  # noqa: E402
 from k11_core.rover import RoverParameters, Simulator  # noqa: E402
-from k11_msgs.msg import Sensors, WheelCommand  # noqa: E402
-from k11_msgs.srv import InjectFault  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-
-from hw_helpers import unique_channel  # noqa: E402
 from k11_hw.phone import PhoneSender  # noqa: E402
 from k11_hw.virtual_k11 import VirtualK11  # noqa: E402
+from k11_msgs.msg import Sensors, WheelCommand  # noqa: E402
+from k11_msgs.srv import InjectFault  # noqa: E402
 
 pytestmark = pytest.mark.graph
 
 
 @pytest.fixture
 def bridge_node(ros_domain_id):
-    from k11_hw.bridge_node import BridgeNode
     import rclpy.executors
+
+    from k11_hw.bridge_node import BridgeNode
     channel = unique_channel('k11node')
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=ros_domain_id)

@@ -4,13 +4,18 @@ import math
 import can
 import numpy as np
 import pytest
-
 from hw_helpers import random_reading
+
 from k11_core.faults import WHEELS
 from k11_core.types import ARRAY_FIELDS, SCALAR_FIELDS, SensorReading
 from k11_hw.bridge import BridgeConfig, BridgeCore
-from k11_hw.phone import (DATAGRAM_SIZE, PhoneDatagramError, PhoneSample, pack_phone_datagram,
-                          unpack_phone_datagram)
+from k11_hw.phone import (
+    DATAGRAM_SIZE,
+    PhoneDatagramError,
+    PhoneSample,
+    pack_phone_datagram,
+    unpack_phone_datagram,
+)
 from k11_hw.protocol import MODE_DISABLE, MODE_ENABLE, FrameError, K11Protocol, bits_on_wire
 
 PROTO = K11Protocol()

@@ -4,12 +4,18 @@ import time
 import can
 import numpy as np
 import pytest
-
 from hw_helpers import random_reading, unique_channel
+
 from k11_hw.bridge import BridgeConfig, BridgeCore
 from k11_hw.protocol import K11Protocol
-from k11_hw.recording import (BusRecorder, log_time_span, read_log, replay_into_bridge,
-                              replay_to_bus, write_log)
+from k11_hw.recording import (
+    BusRecorder,
+    log_time_span,
+    read_log,
+    replay_into_bridge,
+    replay_to_bus,
+    write_log,
+)
 
 PROTO = K11Protocol()
 

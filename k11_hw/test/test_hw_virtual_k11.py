@@ -4,8 +4,8 @@ import time
 import can
 import numpy as np
 import pytest
-
 from hw_helpers import unique_channel
+
 from k11_core.faults import FaultInjection
 from k11_core.rover import RoverParameters, Simulator
 from k11_hw.bridge import BridgeConfig, BridgeCore

@@ -70,6 +70,7 @@ def main() -> int:
     executable, signame = sys.argv[1], sys.argv[2]
     sig = {'SIGINT': signal.SIGINT, 'SIGTERM': signal.SIGTERM}[signame]
     import rclpy
+
     from k11_conversions import topics
     from k11_conversions.convert import wheel_command_msg
     from k11_msgs.msg import WheelCommand

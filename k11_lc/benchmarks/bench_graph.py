@@ -80,11 +80,16 @@ def through_graph(sim_time_s, graph, domain_id):
 def echo_main(kind):
     """Child process: answer every ping with a pong (Sensors->WheelCommand or block->ack)."""
     import rclpy
-    from k11_conversions import topics
-    from k11_conversions.node_main import (make_executor, quiet_publisher, quiet_subscription,
-                                           spin_until_shutdown)
-    from k11_msgs.msg import Sensors, SyncAck, SyncBlock, WheelCommand
     from rclpy.executors import ExternalShutdownException
+
+    from k11_conversions import topics
+    from k11_conversions.node_main import (
+        make_executor,
+        quiet_publisher,
+        quiet_subscription,
+        spin_until_shutdown,
+    )
+    from k11_msgs.msg import Sensors, SyncAck, SyncBlock, WheelCommand
     rclpy.init()
     node = rclpy.create_node('k11_bench_echo')
     ping_type, pong_type = (Sensors, WheelCommand) if kind == 'sample' else (SyncBlock, SyncAck)
@@ -110,6 +115,7 @@ def echo_main(kind):
 def messaging_floor(kind, domain_id):
     """Median round trip (us) and this process's CPU per round trip (us)."""
     import rclpy
+
     from k11_conversions import topics
     from k11_conversions.convert import seconds_to_time, sensors_to_msg
     from k11_conversions.node_main import make_executor, quiet_publisher, quiet_subscription

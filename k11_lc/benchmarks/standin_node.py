@@ -20,14 +20,22 @@ import math
 import sys
 
 import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
 from k11_conversions import topics
 from k11_conversions.convert import batch_msg_to_readings, msg_to_sensors, seconds_to_time
 from k11_conversions.node_main import make_executor, quiet_subscription, spin_until_shutdown
 from k11_conversions.sync import SyncParticipant
-from k11_msgs.msg import (Diagnosis, EolPrediction, MissionProgress, Prognosis, Sensors,
-                          SensorsBatch, WaypointList)
-from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
+from k11_msgs.msg import (
+    Diagnosis,
+    EolPrediction,
+    MissionProgress,
+    Prognosis,
+    Sensors,
+    SensorsBatch,
+    WaypointList,
+)
 
 
 class StandIn(Node):

@@ -21,18 +21,33 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from k11_conversions import topics
-from k11_conversions.convert import (msg_to_sensors, seconds_to_time, time_to_seconds,
-                                     wheel_command_msg)
+from k11_conversions.convert import (
+    msg_to_sensors,
+    seconds_to_time,
+    time_to_seconds,
+    wheel_command_msg,
+)
 from k11_conversions.mirrors import odometry_msg
 from k11_conversions.node_main import quiet_publisher, quiet_subscription, run_node
 from k11_conversions.params import Param, ParameterError, declare_parameters
 from k11_conversions.plans import msg_to_plan
-from k11_core.lc import (CONTROLLER_CHOICES, DiagnosisBook, FollowerParams, LocomotionController,
-                         parse_diagnosers)
+from k11_core.lc import (
+    CONTROLLER_CHOICES,
+    DiagnosisBook,
+    FollowerParams,
+    LocomotionController,
+    parse_diagnosers,
+)
 from k11_core.rover import load_rover_parameters
 from k11_core.timing import PeriodicGate
-from k11_msgs.msg import (Diagnosis, MissionProgress, Sensors, VehicleState, WaypointList,
-                          WheelCommand)
+from k11_msgs.msg import (
+    Diagnosis,
+    MissionProgress,
+    Sensors,
+    VehicleState,
+    WaypointList,
+    WheelCommand,
+)
 
 PARAMETERS = (
     Param('controller', 'auto', "Control law: 'auto' = friction_robust (eqs. 52-57) while "

@@ -9,8 +9,15 @@ import pytest
 from k11_conversions import topics
 from k11_conversions.convert import sensors_to_msg
 from k11_core.rover import RoverParameters, Simulator
-from k11_msgs.msg import (Diagnosis, FaultCandidate, MissionProgress, Sensors, Waypoint,
-                          WaypointList, WheelCommand)
+from k11_msgs.msg import (
+    Diagnosis,
+    FaultCandidate,
+    MissionProgress,
+    Sensors,
+    Waypoint,
+    WaypointList,
+    WheelCommand,
+)
 
 pytestmark = pytest.mark.graph
 

@@ -9,12 +9,19 @@ import subprocess
 import sys
 
 import pytest
-
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 
 sys.path.insert(0, os.path.dirname(__file__))
-from msg_tools import (MESSAGE_TYPES, SERVICE_TYPES, fill, isclose_tree,  # noqa: E402
-                       message_class, seeded, service_class, to_plain)
+from msg_tools import (  # noqa: E402
+    MESSAGE_TYPES,
+    SERVICE_TYPES,
+    fill,
+    isclose_tree,
+    message_class,
+    seeded,
+    service_class,
+    to_plain,
+)
 
 QOS = QoSProfile(depth=10, reliability=QoSReliabilityPolicy.RELIABLE,
                  durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)

@@ -27,12 +27,22 @@ CAN timeout); then the wheels are commanded to zero, logged.
 import math
 import time
 
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSatFix
+
 from k11_conversions import topics
-from k11_conversions.convert import (seconds_to_time, sensors_batch_msg, sensors_to_msg,
-                                     time_to_seconds, truth_to_msg)
-from k11_conversions.fault_service import clear_faults
+from k11_conversions.convert import (
+    seconds_to_time,
+    sensors_batch_msg,
+    sensors_to_msg,
+    time_to_seconds,
+    truth_to_msg,
+)
+from k11_conversions.fault_service import clear_faults, injection_from_request
 from k11_conversions.fault_service import describe as describe_injection
-from k11_conversions.fault_service import injection_from_request
 from k11_conversions.mirrors import odometry_msg, sensor_mirrors
 from k11_conversions.node_main import quiet_publisher, quiet_subscription, run_node
 from k11_conversions.params import Param, ParameterError, declare_parameters
@@ -44,11 +54,6 @@ from k11_core.timing import PeriodicGate
 from k11_core.types import per_string_mean
 from k11_msgs.msg import GroundTruth, Sensors, SensorsBatch, SyncAck, SyncBlock, WheelCommand
 from k11_msgs.srv import ClearFaults, InjectFault
-from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSatFix
 
 TIME_MODES = ('blocks', 'lockstep', 'realtime', 'scaled')
 
@@ -69,10 +74,10 @@ PARAMETERS = (
     Param('sync_warn_s', 10.0, 'Wall time, s, a block may wait for acks before the missing '
           'participants are logged (and again every such interval)', (0.1, 3600.0)),
     Param('command_timeout_s', 0.5, 'Simulated time, s, a wheel command is held without a '
-          'new one before the wheels are commanded to zero (the motor controllers\' CAN '
+          "new one before the wheels are commanded to zero (the motor controllers' CAN "
           'timeout)', (0.01, 60.0)),
     Param('max_wheel_accel_rad_s2', 4.0, 'Acceleration limit of the commanded wheel speed, '
-          'rad/s^2 (the motor controllers\' ramp, as the hardware bridge applies it)',
+          "rad/s^2 (the motor controllers' ramp, as the hardware bridge applies it)",
           (0.01, 1.0e6)),
     Param('scenario_file', '', 'Scenario YAML (initial SOC, duration, scheduled faults); '
           'empty = nominal'),
@@ -237,7 +242,7 @@ class SimNode(Node):
             f"k11_sim up: scenario '{self._scenario_name}', {mode} at "
             f"{cfg['sensor_rate_hz']:g} Hz ({where}), initial SOC {initial_soc:.3f}, seed {seed}, "
             f"{len(self.sim.faults)} fault(s) scheduled"
-            + (f", sync participants {list(participants)}" if mode == 'blocks' else ''))
+            + (f', sync participants {list(participants)}' if mode == 'blocks' else ''))
 
     # -- inputs ---------------------------------------------------------------
     def _on_wheel_command(self, msg: WheelCommand):
@@ -338,7 +343,7 @@ class SimNode(Node):
     def _waiting_text(self, waited_s: float) -> str:
         missing = self._coordinator.missing(self._block)
         what = (f"participant(s) {', '.join(missing)}" if missing
-                else 'the controller\'s inputs or the participants\' subscriptions')
+                else "the controller's inputs or the participants' subscriptions")
         return (f'sync block {self._block} (t={self.sim.t_s:.2f} s): waited {waited_s:.1f} s '
                 f'for {what}')
 

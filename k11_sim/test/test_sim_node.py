@@ -4,13 +4,13 @@ import os
 
 import numpy as np
 import pytest
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import BatteryState
 
 from k11_conversions import topics
 from k11_conversions.convert import time_to_seconds, wheel_command_msg
 from k11_msgs.msg import GroundTruth, Sensors, WheelCommand
 from k11_msgs.srv import ClearFaults, InjectFault
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import BatteryState
 
 pytestmark = pytest.mark.graph
 

@@ -1,12 +1,14 @@
 """k11_sim in blocks mode (the sync point) and its command safety, as real processes."""
-import math
 
-import numpy as np
 import pytest
 
 from k11_conversions import topics
-from k11_conversions.convert import (batch_msg_to_readings, seconds_to_time, time_to_seconds,
-                                     wheel_command_msg)
+from k11_conversions.convert import (
+    batch_msg_to_readings,
+    seconds_to_time,
+    time_to_seconds,
+    wheel_command_msg,
+)
 from k11_conversions.sync import counts_fields
 from k11_msgs.msg import GroundTruth, SensorsBatch, SyncAck, SyncBlock, WheelCommand
 

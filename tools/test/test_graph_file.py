@@ -10,14 +10,26 @@ import stat  # noqa: E402
 import pytest  # noqa: E402
 import yaml  # noqa: E402
 
-from k11_graph import (Graph, GraphError, ProcessSpec, check_executables,  # noqa: E402
-                       command_line, find_pkg_share_in, format_param_value, load_graph,
-                       parse_graph, process_env, replace_role, to_yaml, INSTALL_DIR)
+from k11_graph import (  # noqa: E402
+    INSTALL_DIR,
+    Graph,
+    GraphError,
+    ProcessSpec,
+    check_executables,
+    command_line,
+    find_pkg_share_in,
+    format_param_value,
+    load_graph,
+    parse_graph,
+    process_env,
+    replace_role,
+    to_yaml,
+)
 
 TOOLS = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GRAPHS = os.path.join(TOOLS, 'graphs')
 
-FULL = '''
+FULL = """
 launch:
 - arg: {name: scenario_file, default: "", description: "the scenario YAML"}
 - arg: {name: speed, default: "0.5"}
@@ -48,7 +60,7 @@ launch:
     name: my_dx
     output: log
     env: [{name: K11_DX_MODE, value: fast}]
-'''
+"""
 
 SHARE = {'k11_sim': '/ws/install/k11_sim/share/k11_sim'}
 
@@ -278,11 +290,11 @@ def test_bad_substitutions(value, problem):
     ('launch:\n- node: {pkg: p, exec: e, param: [{name: a, value: {x: 1}}]}\n',
      "launch[0] (node 'e')", "param[0] 'a' value must be a string, number, boolean"),
     ('launch:\n- node: {pkg: p, exec: e, param: [{name: a, value: null}]}\n',
-     "launch[0] (node 'e')", "got null"),
+     "launch[0] (node 'e')", 'got null'),
     ('launch:\n- node: {pkg: p, exec: e, param: [{name: a, value: [1, x]}]}\n',
-     "launch[0] (node 'e')", "mixes int and str"),
+     "launch[0] (node 'e')", 'mixes int and str'),
     ('launch:\n- node: {pkg: p, exec: e, param: [{name: a, value: [[1]]}]}\n',
-     "launch[0] (node 'e')", "value[0] must be a string, number or boolean"),
+     "launch[0] (node 'e')", 'value[0] must be a string, number or boolean'),
     ('launch:\n- node: {pkg: p, exec: e, param: [{from: f.yaml}, {name: a, value: 1}]}\n',
      "launch[0] (node 'e')", "param[1] 'a' comes after a params file"),
     ('launch:\n- node: {pkg: p, exec: e, remap: [{from: /a}]}\n', "launch[0] (node 'e')",
@@ -292,7 +304,7 @@ def test_bad_substitutions(value, problem):
     ('launch:\n- node: {pkg: p, exec: e, env: [{name: A, value: 1}]}\n',
      "launch[0] (node 'e')", "env[0] 'value' must be a string, got int 1 (quote it)"),
     ('launch:\n- node: {pkg: p, exec: e, env: [A=1]}\n', "launch[0] (node 'e')",
-     "env[0] must be a mapping"),
+     'env[0] must be a mapping'),
     ('launch:\n- node: {pkg: p, exec: bin/e}\n', "launch[0] (node 'bin/e')",
      'an executable name, not a path'),
     ('launch:\n- node: {pkg: p, exec: e, name: ""}\n', "launch[0] (node 'e')", "'name' is empty"),
@@ -423,7 +435,7 @@ def test_check_executables(tmp_path):
     plain = _executable(tmp_path / 'plain.sh', mode=0o644)
     params = tmp_path / 'sim.yaml'
     params.write_text('k11_sim: {ros__parameters: {}}\n')
-    graph = parse(f'''
+    graph = parse(f"""
 launch:
 - node: {{pkg: k11_sim, exec: sim_node, param: [{{from: {params}}}]}}
 - node: {{pkg: k11_lc, exec: lc_node, param: [{{from: {tmp_path}/missing.yaml}}]}}
@@ -434,7 +446,7 @@ launch:
 - executable: {{cmd: "{tmp_path}/nope.sh", name: missing_file}}
 - executable: {{cmd: "{plain}", name: not_exec}}
 - executable: {{cmd: "my_tool", name: own_path, env: [{{name: PATH, value: "{tmp_path}/bin"}}]}}
-''')
+""")
     problems = check_executables(graph, str(install), env={'PATH': f'{tmp_path}/bin:/usr/bin'})
     text = '\n'.join(problems)
     assert len(problems) == 6, text
@@ -528,7 +540,7 @@ def test_round_trip():
 
 
 def test_round_trip_of_awkward_values_and_replaced_roles():
-    graph = parse('''
+    graph = parse("""
 launch:
 - node:
     pkg: p
@@ -544,7 +556,7 @@ launch:
     - {name: b, value: [true]}
     env: [{name: E, value: ""}]
 - executable: {cmd: "sh -c 'echo hi; exit 3'", name: shell}
-''')
+""")
     graph = replace_role(graph, 'k11_dx', "my_dx --x 'a b'")
     graph = replace_role(graph, 'k11_px', ('their_px', 'px'))
     assert parse_graph(to_yaml(graph)) == graph

@@ -455,6 +455,7 @@ def test_atomic_write_leaves_nothing_when_writing_fails(tmp_path):
 
 def _record():
     import numpy as np
+
     from k11_core.report import SAMPLE_COLUMNS, RunRecord
     samples = np.arange(3 * len(SAMPLE_COLUMNS), dtype=float).reshape(3, len(SAMPLE_COLUMNS))
     return RunRecord(scenario='nominal', controller='auto', waypoints=[(1, 15.0, 5.0, 40.0)],
@@ -480,7 +481,7 @@ def test_run_record_save_leaves_nothing_when_the_rename_fails(tmp_path, monkeypa
 # ----------------------------------------------------------------------------
 # 7. The summary is printed even when saving fails (exit 6).
 # ----------------------------------------------------------------------------
-WRAPPER = '''
+WRAPPER = """
 import sys
 sys.path.insert(0, {tools!r})
 import run_mission
@@ -490,7 +491,7 @@ def disk_full(path, data, mode='w'):
 
 run_mission.atomic_write = disk_full
 sys.exit(run_mission.main(sys.argv[1:]))
-'''
+"""
 
 
 def test_summary_is_printed_when_the_results_cannot_be_saved(tmp_path, tiny_mission,

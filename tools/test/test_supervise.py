@@ -13,8 +13,7 @@ import time  # noqa: E402
 
 import pytest  # noqa: E402
 
-from k11_supervise import (ProcessSupervisor, ProgressWatch,  # noqa: E402
-                           exit_code_for_signal)
+from k11_supervise import ProcessSupervisor, ProgressWatch, exit_code_for_signal  # noqa: E402
 
 TOOLS = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PY = sys.executable
@@ -29,7 +28,7 @@ TERM_ONLY = ("import signal, sys, time; signal.signal(signal.SIGINT, signal.SIG_
 
 # A runner-like parent: starts two children, reports their pids as one JSON line,
 # then either sleeps (mode 'sleep') or waits for a stop signal (mode 'handlers').
-PARENT = r'''
+PARENT = r"""
 import json, os, sys, time
 sys.path.insert(0, {tools!r})
 from k11_supervise import ProcessSupervisor, exit_code_for_signal
@@ -58,7 +57,7 @@ codes = sup.stop_all(grace_s=grace_s)
 print('codes', json.dumps(codes), flush=True)
 sup.restore_signal_handlers()
 sys.exit(exit_code_for_signal(stop[0]))
-'''
+"""
 
 
 def start_time(pid):

@@ -29,9 +29,19 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 from filterpy.kalman import ExtendedKalmanFilter  # noqa: E402
 
 from k11_core.faults import WHEELS  # noqa: E402
-from k11_core.lc import (EstimatorNoise, LocomotionController, PlanWaypoint,  # noqa: E402
-                         PoseEstimate, PoseEstimator, SensorGeometry, differential_speed_command,
-                         friction_coefficients, gps_to_local, local_to_gps, proportional_command)
+from k11_core.lc import (  # noqa: E402
+    EstimatorNoise,
+    LocomotionController,
+    PlanWaypoint,
+    PoseEstimate,
+    PoseEstimator,
+    SensorGeometry,
+    differential_speed_command,
+    friction_coefficients,
+    gps_to_local,
+    local_to_gps,
+    proportional_command,
+)
 from k11_core.types import SensorReading  # noqa: E402
 
 GEO = SensorGeometry(0.15, 37.41, -122.06, 6_371_000.0, math.radians(13.5))

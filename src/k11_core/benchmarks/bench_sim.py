@@ -28,7 +28,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 PKG_ROOT = os.path.dirname(HERE)
 sys.path.insert(0, PKG_ROOT)
 
-_COLD = r'''
+_COLD = r"""
 import time, sys
 sys.path.insert(0, {root!r})
 t = time.perf_counter()
@@ -40,7 +40,7 @@ t = time.perf_counter()
 sim = Simulator(seed=1); sim.step([2.5] * 4, 0.05); sim.sensors(); sim.run([2.5] * 4, 1.0)
 t_first = time.perf_counter() - t
 print(t_import, t_first)
-'''
+"""
 
 
 def compile_times():

@@ -101,7 +101,7 @@ class RunRecord:
         with np.load(path, allow_pickle=False) as data:
             columns = tuple(str(c) for c in data['columns'])
             if columns != SAMPLE_COLUMNS:
-                raise ValueError(f'{path}: columns {columns} differ from this version\'s')
+                raise ValueError(f"{path}: columns {columns} differ from this version's")
             meta = json.loads(str(data['meta']))
             samples = data['samples']
         meta['waypoints'] = [tuple(w) for w in meta['waypoints']]

@@ -9,8 +9,13 @@ import numpy as np
 import pytest
 
 from k11_core.faults import WHEELS, FaultInjection
-from k11_core.lc import (FollowerParams, LocomotionController, PlanWaypoint,
-                         proportional_side_speeds, wrap_angle)
+from k11_core.lc import (
+    FollowerParams,
+    LocomotionController,
+    PlanWaypoint,
+    proportional_side_speeds,
+    wrap_angle,
+)
 from k11_core.rover import RoverParameters, Simulator
 
 DT_S = 0.05

@@ -5,10 +5,15 @@ import numpy as np
 import pytest
 
 from k11_core.faults import WHEELS
-from k11_core.lc.controllers import (differential_factors, differential_speed_command,
-                                     friction_coefficients, friction_multipliers_from_candidates,
-                                     proportional_command, proportional_side_speeds,
-                                     saturate_side_speeds)
+from k11_core.lc.controllers import (
+    differential_factors,
+    differential_speed_command,
+    friction_coefficients,
+    friction_multipliers_from_candidates,
+    proportional_command,
+    proportional_side_speeds,
+    saturate_side_speeds,
+)
 
 R_W, MAX_W = 0.15, 5.0
 FL, FR, BL, BR = (WHEELS.index(w) for w in ('FL', 'FR', 'BL', 'BR'))

@@ -6,8 +6,12 @@ import pytest
 
 from k11_core.faults import FAULT_MODES, all_fault_ids
 from k11_core.lc import Candidate, DiagnosisBook, LocomotionController, parse_diagnosers
-from k11_core.lc.diagnosis import (STATUS_DETECTED, STATUS_IDENTIFIED, STATUS_ISOLATED,
-                                   STATUS_NOMINAL)
+from k11_core.lc.diagnosis import (
+    STATUS_DETECTED,
+    STATUS_IDENTIFIED,
+    STATUS_ISOLATED,
+    STATUS_NOMINAL,
+)
 from k11_core.lc.estimator import SensorGeometry
 
 NOMINAL, DETECTED, ISOLATED, IDENTIFIED = (STATUS_NOMINAL, STATUS_DETECTED, STATUS_ISOLATED,

@@ -5,9 +5,18 @@ import math
 import numpy as np
 import pytest
 
-from k11_core.lc.estimator import (DEFAULT_P0, EstimatorNoise, PoseEstimator, SensorGeometry,
-                                   gps_to_local, local_to_gps, magnetometer_heading,
-                                   measured_pose, odometry_speed, wrap_angle)
+from k11_core.lc.estimator import (
+    DEFAULT_P0,
+    EstimatorNoise,
+    PoseEstimator,
+    SensorGeometry,
+    gps_to_local,
+    local_to_gps,
+    magnetometer_heading,
+    measured_pose,
+    odometry_speed,
+    wrap_angle,
+)
 from k11_core.types import SensorReading
 
 GEO = SensorGeometry(wheel_radius_m=0.15, gps_origin_lat_deg=37.41, gps_origin_lon_deg=-122.06,

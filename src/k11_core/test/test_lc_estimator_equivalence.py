@@ -19,8 +19,16 @@ import pytest
 from filterpy.kalman import ExtendedKalmanFilter
 
 from k11_core.faults import WHEELS, FaultInjection
-from k11_core.lc import (EstimatorNoise, LocomotionController, PlanWaypoint, PoseEstimate,
-                         PoseEstimator, SensorGeometry, gps_to_local, plan_from_mission)
+from k11_core.lc import (
+    EstimatorNoise,
+    LocomotionController,
+    PlanWaypoint,
+    PoseEstimate,
+    PoseEstimator,
+    SensorGeometry,
+    gps_to_local,
+    plan_from_mission,
+)
 from k11_core.mission import load_reference_mission, shortest_open_tour
 from k11_core.rover import RoverParameters, Simulator
 

@@ -8,8 +8,16 @@ import numpy as np
 import pytest
 
 from k11_core.faults import WHEELS
-from k11_core.lc import (EstimatorNoise, FollowerParams, LocomotionController, PlanWaypoint,
-                         PoseEstimate, SensorGeometry, WaypointFollower, local_to_gps)
+from k11_core.lc import (
+    EstimatorNoise,
+    FollowerParams,
+    LocomotionController,
+    PlanWaypoint,
+    PoseEstimate,
+    SensorGeometry,
+    WaypointFollower,
+    local_to_gps,
+)
 from k11_core.types import SensorReading
 
 GEO = SensorGeometry(wheel_radius_m=0.15, gps_origin_lat_deg=37.41, gps_origin_lon_deg=-122.06,

@@ -4,9 +4,16 @@ import itertools
 import pytest
 import yaml
 
-from k11_core.mission import (REFERENCE_MISSION_PATH, MissionError, Waypoint,
-                              load_mission, load_reference_mission, mission_from_dict,
-                              path_length_m, shortest_open_tour)
+from k11_core.mission import (
+    REFERENCE_MISSION_PATH,
+    MissionError,
+    Waypoint,
+    load_mission,
+    load_reference_mission,
+    mission_from_dict,
+    path_length_m,
+    shortest_open_tour,
+)
 
 PAPER_REWARDS = {1: 40, 2: 50, 3: 30, 4: 20, 5: 60, 6: 40, 7: 100, 8: 50, 9: 30, 10: 60}
 PAPER_REDUCED_PLAN = (1, 6, 3, 5, 2, 8, 10, 7)

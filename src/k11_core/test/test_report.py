@@ -4,8 +4,15 @@ import math
 import numpy as np
 import pytest
 
-from k11_core.report import (SAMPLE_COLUMNS, RunRecord, compare_runs, plot_run, samples_row,
-                             summarize, summary_text)
+from k11_core.report import (
+    SAMPLE_COLUMNS,
+    RunRecord,
+    compare_runs,
+    plot_run,
+    samples_row,
+    summarize,
+    summary_text,
+)
 
 
 def synthetic_record(n=101):

@@ -3,8 +3,13 @@ import math
 
 import pytest
 
-from k11_core.sync import (BlockCoordinator, ParticipantGate, PublicationCounter, block_end_s,
-                           merge_counts)
+from k11_core.sync import (
+    BlockCoordinator,
+    ParticipantGate,
+    PublicationCounter,
+    block_end_s,
+    merge_counts,
+)
 
 
 def test_coordinator_waits_for_every_named_participant_and_ignores_stale_acks():

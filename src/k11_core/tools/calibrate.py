@@ -27,8 +27,14 @@ PKG_ROOT = os.path.dirname(HERE)
 sys.path.insert(0, PKG_ROOT)
 
 from k11_core.rover import RoverParameters  # noqa: E402
-from k11_core.rover.calibration import (TARGET_BY_KEY, TARGETS, evaluate, friction_drive, residuals,  # noqa: E402
-                                        straight_eod)
+from k11_core.rover.calibration import (  # noqa: E402
+    TARGET_BY_KEY,
+    TARGETS,
+    evaluate,
+    friction_drive,
+    residuals,
+    straight_eod,
+)
 
 PARAMS_PY = os.path.join(PKG_ROOT, 'k11_core', 'rover', 'params.py')
 README = os.path.join(PKG_ROOT, 'README.md')

@@ -19,8 +19,12 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 
 from ..types import SensorReading, validate_wheel_command
-from .controllers import (FrictionDiagnosis, differential_speed_command, friction_coefficients,
-                          proportional_command)
+from .controllers import (
+    FrictionDiagnosis,
+    differential_speed_command,
+    friction_coefficients,
+    proportional_command,
+)
 from .estimator import DEFAULT_P0, EstimatorNoise, PoseEstimate, PoseEstimator, SensorGeometry
 from .follower import FollowerParams, Guidance, Progress, ReachedEvent, WaypointFollower
 

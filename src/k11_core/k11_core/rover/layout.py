@@ -12,8 +12,17 @@ from typing import List, Sequence, Tuple
 
 import numpy as np
 
-from ..faults import (CELLS_PER_STRING, FAULT_MODES, N_CELLS, N_STRINGS, WHEELS, FaultInjection,
-                      FaultKind, Progression, cell_name)
+from ..faults import (
+    CELLS_PER_STRING,
+    FAULT_MODES,
+    N_CELLS,
+    N_STRINGS,
+    WHEELS,
+    FaultInjection,
+    FaultKind,
+    Progression,
+    cell_name,
+)
 from .params import RoverParameters
 
 NW = len(WHEELS)

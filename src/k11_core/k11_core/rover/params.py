@@ -68,7 +68,7 @@ class RoverParameters:
                                     'J_m of eqs. 3-6: wheel and tyre (4 kg ring at 0.2 m, 0.12) plus the motor '
                                     'rotor reflected through the gearhead (5.4e-5 kg m^2 x 13^2 = 0.01).')
     slip_friction_n_s_m: float = _p(_c('slip_friction_n_s_m', 60.0), 'N s/m', POS, 'body',
-                                    'mu_s of eq. 1 (calibrated). Soft: the paper\'s friction-robust '
+                                    "mu_s of eq. 1 (calibrated). Soft: the paper's friction-robust "
                                     'controller (eqs. 52-55) only pays off when mu_s r_w^2 is of the order of '
                                     'mu_f, i.e. on loose ground where wheels slip easily.')
     rotational_friction_n_s_m: float = _p(_c('rotational_friction_n_s_m', 60.0), 'N s/m', POS, 'body',
@@ -92,10 +92,10 @@ class RoverParameters:
 
     # ---------------------------------------------------------------- motors
     motor_torque_constant_nm_a: float = _p(_c('motor_torque_constant_nm_a', 1.77), 'N m/A', POS, 'motor',
-                                           'k_tau at the wheel (calibrated, at the fit\'s lower bound 1.2): a '
+                                           "k_tau at the wheel (calibrated, at the fit's lower bound 1.2): a "
                                            '48 V, 250 W graphite-brush motor (0.093 N m/A) on a 13:1 planetary '
                                            'gearhead; gearhead loss is lumped into the axle friction. Low: the '
-                                           'paper\'s friction-fault figures need copper loss to dominate.')
+                                           "paper's friction-fault figures need copper loss to dominate.")
     motor_back_emf_v_s_rad: float = _p(_c('motor_back_emf_v_s_rad', 1.77), 'V s/rad', POS, 'motor',
                                        'k_omega at the wheel; equal to k_tau (SI, lossless transducer).')
     motor_resistance_ohm: float = _p(1.0, 'ohm', POS, 'motor', 'R: terminal resistance ~1 ohm (brief).')

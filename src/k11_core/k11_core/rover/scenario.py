@@ -38,8 +38,15 @@ from typing import Any, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from ..faults import (MAX_TIME_S, WHEELS, FaultInjection, FaultMagnitudeError, Progression,
-                      UnknownFaultError, check_stacking)
+from ..faults import (
+    MAX_TIME_S,
+    WHEELS,
+    FaultInjection,
+    FaultMagnitudeError,
+    Progression,
+    UnknownFaultError,
+    check_stacking,
+)
 from .model import stop_mask
 from .params import RoverParameters
 

@@ -13,8 +13,17 @@ from ..sensor_faults import SensorFaultInjector
 from ..types import SensorReading, validate_wheel_command
 from . import kernels as K
 from . import layout as LY
-from .model import (EolEvent, RoverModel, TruthState, cell_soc, events_from_record,
-                    kinetic_energy, refresh_voltages, split_steps, stop_mask)
+from .model import (
+    EolEvent,
+    RoverModel,
+    TruthState,
+    cell_soc,
+    events_from_record,
+    kinetic_energy,
+    refresh_voltages,
+    split_steps,
+    stop_mask,
+)
 from .params import RoverParameters
 
 
