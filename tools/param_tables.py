@@ -19,8 +19,8 @@ for package, module in NODES.items():
     table = parameter_table_markdown(importlib.import_module(module).PARAMETERS)
     path = os.path.join(ROOT, package, 'README.md')
     text = open(path, encoding='utf-8').read()
-    new = re.sub(r'(## Parameters\n\n)\| parameter \|.*?\n\n', lambda m: m.group(1) + table
-                 + '\n\n', text, count=1, flags=re.S)
+    new = re.sub(r'(## Parameters\n\n)\| parameter \|.*?\n\n',
+                 lambda m, table=table: m.group(1) + table + '\n\n', text, count=1, flags=re.S)
     if new != text:
         open(path, 'w', encoding='utf-8').write(new)
         print(f'updated {path}')

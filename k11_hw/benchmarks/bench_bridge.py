@@ -42,7 +42,7 @@ def bench_decode(n_cycles):
     frames = nominal_frames(n_cycles)
     core = BridgeCore(BridgeConfig(interface='virtual', phone_enabled=False))
     t0 = time.perf_counter()
-    for i, msg in enumerate(frames):
+    for _, msg in enumerate(frames):
         core.handle_frame(msg, 0.0)
     bridge_s = time.perf_counter() - t0
     t0 = time.perf_counter()

@@ -41,8 +41,8 @@ import can
 import numpy as np
 
 from k11_core.command_safety import CommandDecision, CommandSafety
-from k11_core.faults import CELLS_PER_STRING, WHEELS, FaultInjection, FaultKind, check_stacking
-from k11_core.types import SensorReading
+from k11_core.faults import WHEELS, FaultInjection, FaultKind, check_stacking
+from k11_core.types import STRING_SLICES, SensorReading
 
 from . import health as _health
 from .bridge_config import BridgeConfig
@@ -426,7 +426,7 @@ class BridgeCore:
     def _pack_voltage_v(self, now_s: float) -> float:
         """Mean string voltage from the latest fresh cell voltages (NaN if unknown)."""
         cells = self.sample(now_s).cell_voltage_v
-        strings = [np.sum(cells[:CELLS_PER_STRING]), np.sum(cells[CELLS_PER_STRING:])]
+        strings = [np.sum(cells[part]) for part in STRING_SLICES]
         return float(np.mean(strings))
 
     def inject_fault(self, fault: FaultInjection, now_s: Optional[float] = None) -> int:

@@ -26,8 +26,8 @@ from typing import Dict, List, Optional
 import can
 import numpy as np
 
-from k11_core.faults import CELLS_PER_STRING, WHEELS, FaultInjection
-from k11_core.types import SensorReading
+from k11_core.faults import WHEELS, FaultInjection
+from k11_core.types import STRING_SLICES, SensorReading
 
 from .bridge import check_multicast_allowed
 from .phone import DEFAULT_PORT, PhoneSample, PhoneSender
@@ -158,7 +158,7 @@ class VirtualK11:
 
     def rheostat_frame(self, reading: SensorReading) -> can.Message:
         cells = reading.cell_voltage_v
-        v = float(np.nanmean([np.sum(cells[:CELLS_PER_STRING]), np.sum(cells[CELLS_PER_STRING:])]))
+        v = float(np.nanmean([np.sum(cells[part]) for part in STRING_SLICES]))
         r = self.rheostat_ohm
         i = v / r if r and math.isfinite(v) else 0.0
         return self.protocol.encode_rheostat_status(r if r else 100.0, r is not None, i, i * v)

@@ -4,6 +4,7 @@ import math
 import can
 import numpy as np
 import pytest
+from cantools.database import EncodeError
 from hw_helpers import random_reading
 
 from k11_core.faults import WHEELS
@@ -121,7 +122,7 @@ def test_wheel_setpoint_frames():
     assert decoded[0]['Counter'] == 300 % 256
     with pytest.raises(ValueError):
         PROTO.encode_wheel_setpoints([math.nan, 0, 0, 0], [1] * 4, 0)
-    with pytest.raises(Exception):
+    with pytest.raises(EncodeError):
         PROTO.encode_wheel_setpoints([31.0, 0, 0, 0], [1] * 4, 0)   # beyond the DBC range
 
 

@@ -127,7 +127,7 @@ def test_controller_timeout_disable_and_rheostat(rig):
     rig.bridge.config.allow_fault_injection = True
     dt = 0.05
     t = 0.0
-    for k in range(20):
+    for _ in range(20):
         t += dt
         rig.bridge.command_wheels([2.0] * 4, t)
         rig.vk.step(dt)
@@ -135,7 +135,7 @@ def test_controller_timeout_disable_and_rheostat(rig):
     # Disable BL: the simulator's wheel is unpowered (the fault shows in its truth).
     rig.bridge.inject_fault(FaultInjection.checked('motor_controller_disabled:BL'), t)
     rig.bridge.inject_fault(FaultInjection.checked('parasitic_resistance', 50.0), t)
-    for k in range(10):
+    for _ in range(10):
         t += dt
         rig.bridge.command_wheels([2.0] * 4, t)
         rig.vk.step(dt)
@@ -151,7 +151,7 @@ def test_controller_timeout_disable_and_rheostat(rig):
     rig.vk.step(dt)
     assert rig.sim.truth().active_faults == []
     # The commander goes silent: after 0.5 s the controllers hold 0 and flag it.
-    for k in range(14):
+    for _ in range(14):
         t += dt
         rig.vk.step(dt)
     rig.pump(t, 0)

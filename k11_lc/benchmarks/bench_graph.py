@@ -94,7 +94,8 @@ def echo_main(kind):
     node = rclpy.create_node('k11_bench_echo')
     ping_type, pong_type = (Sensors, WheelCommand) if kind == 'sample' else (SyncBlock, SyncAck)
     qos = topics.STREAM_QOS if kind == 'sample' else topics.SYNC_READER_QOS
-    pub = node.create_publisher(pong_type, '/k11_bench/pong', qos, event_callbacks=quiet_publisher())
+    pub = node.create_publisher(pong_type, '/k11_bench/pong', qos,
+                                event_callbacks=quiet_publisher())
     reply = pong_type()
 
     def on_ping(msg):
@@ -127,7 +128,8 @@ def messaging_floor(kind, domain_id):
     rclpy.init(context=context, domain_id=domain_id)
     try:
         node = rclpy.create_node('k11_bench_ping', context=context)
-        ping_type, pong_type = (Sensors, WheelCommand) if kind == 'sample' else (SyncBlock, SyncAck)
+        ping_type, pong_type = ((Sensors, WheelCommand) if kind == 'sample'
+                                else (SyncBlock, SyncAck))
         qos = topics.STREAM_QOS if kind == 'sample' else topics.SYNC_READER_QOS
         got = []
         pub = node.create_publisher(ping_type, '/k11_bench/ping', qos,
@@ -137,7 +139,8 @@ def messaging_floor(kind, domain_id):
         executor = make_executor(context=context)
         executor.add_node(node)
         deadline = time.monotonic() + 30
-        while (pub.get_subscription_count() == 0 or node.count_publishers('/k11_bench/pong') == 0) \
+        while (pub.get_subscription_count() == 0
+               or node.count_publishers('/k11_bench/pong') == 0) \
                 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
         executor.spin_once(timeout_sec=0.5)

@@ -48,10 +48,10 @@ def test_every_message_type_round_trips(peer, probe):
         received = []
         pub = node.create_publisher(cls, f'/rt/{name}', QOS)
         sub = node.create_subscription(cls, f'/rt_echo/{name}', received.append, QOS)
-        assert probe.spin_until(lambda: pub.get_subscription_count() > 0
+        assert probe.spin_until(lambda pub=pub, sub=sub: pub.get_subscription_count() > 0
                           and sub.get_publisher_count() > 0), f'{name}: peer never matched'
         pub.publish(sent)
-        if not probe.spin_until(lambda: received):
+        if not probe.spin_until(lambda received=received: received):
             failures.append(f'{name}: no echo')
             continue
         if not isclose_tree(to_plain(sent), to_plain(received[0])):

@@ -135,7 +135,8 @@ class SimNode(Node):
         seed = cfg['seed'] if cfg['seed'] >= 0 else (scenario.seed if scenario else 1)
         initial_soc = cfg['initial_soc']
         if initial_soc < 0.0:
-            initial_soc = scenario.initial_soc if scenario is not None else rover.nominal_initial_soc
+            initial_soc = (scenario.initial_soc if scenario is not None
+                           else rover.nominal_initial_soc)
         self._dt_s = 1.0 / cfg['sensor_rate_hz']
         steps_per_block = cfg['block_period_s'] / self._dt_s
         if abs(steps_per_block - round(steps_per_block)) > 1e-6:

@@ -33,7 +33,8 @@ def _run(tmp_path, name, domain, scenario, mission):
 def test_the_same_run_twice_gives_the_same_record_bit_for_bit(tmp_path, ros_domain_id):
     scenario = tmp_path / 'friction.yaml'
     scenario.write_text('name: friction_early\nseed: 4\nduration_s: 600\nfaults:\n'
-                        '  - {fault_id: "motor_friction:BL", magnitude: 10.0, onset_time_s: 20.0}\n')
+                        '  - {fault_id: "motor_friction:BL", magnitude: 10.0, '
+                        'onset_time_s: 20.0}\n')
     mission = tmp_path / 'turns.yaml'
     mission.write_text('name: turns\ncruise_speed_m_s: 0.5\nstart: {id: 0, x_m: 0.0, y_m: 0.0}\n'
                        'waypoints:\n  - {id: 1, x_m: 20.0, y_m: 5.0, reward: 10}\n'

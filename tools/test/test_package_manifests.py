@@ -67,7 +67,8 @@ def test_package_xml_declares_every_import(package_dir):
             unknown.append(f'{top} ({where})')
         elif key not in deps:
             missing.append(f'{key} (for "import {top}" in {where})')
-    assert not unknown, f'{package_dir}: imports with no known rosdep key: {unknown}; add them to THIRD_PARTY'
+    assert not unknown, (f'{package_dir}: imports with no known rosdep key: {unknown}; '
+                         'add them to THIRD_PARTY')
     assert not missing, f'{package_dir}/package.xml lacks: {missing}'
 
 

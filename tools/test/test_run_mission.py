@@ -50,9 +50,11 @@ def test_unknown_scenario_is_refused_with_the_known_ones(ros_domain_id):
 def test_oracle_diagnosis_switches_the_lc_to_the_friction_robust_law(tmp_path, ros_domain_id):
     scenario = tmp_path / 'friction.yaml'
     scenario.write_text('name: friction_early\nseed: 2\nduration_s: 600\nfaults:\n'
-                        '  - {fault_id: "motor_friction:BL", magnitude: 10.0, onset_time_s: 5.0}\n')
+                        '  - {fault_id: "motor_friction:BL", magnitude: 10.0, '
+                        'onset_time_s: 5.0}\n')
     mission = tmp_path / 'straight.yaml'
-    mission.write_text('name: straight\ncruise_speed_m_s: 0.5\nstart: {id: 0, x_m: 0.0, y_m: 0.0}\n'
+    mission.write_text('name: straight\ncruise_speed_m_s: 0.5\n'
+                       'start: {id: 0, x_m: 0.0, y_m: 0.0}\n'
                        'waypoints:\n  - {id: 1, x_m: 40.0, y_m: 0.0, reward: 10}\n')
     out = tmp_path / 'run'
     result = subprocess.run(

@@ -73,7 +73,8 @@ def mission(H=0.05, h=0.01, sensors=True):
     eod = sim.eol_events[0].t_s
     return {'wall_s': wall, 'eod_s': eod, 'final_soc_min': float(sim.cell_soc().min()),
             'sensor_samples': count[0], 'realtime_factor': eod / wall,
-            'ledger_residual_rel': sim.energy_ledger()['residual'] / sim.energy_ledger()['battery_out']}
+            'ledger_residual_rel':
+            sim.energy_ledger()['residual'] / sim.energy_ledger()['battery_out']}
 
 
 def per_call(n=20000):
@@ -105,7 +106,8 @@ def batch(n=256, horizon=3600.0):
     rng = np.random.default_rng(0)
     over = {'mass_kg': rng.normal(130, 5, n), 'axle_viscous_friction_nms':
             p.axle_viscous_friction_nms * rng.uniform(0.9, 1.1, n)}
-    fl = [[FaultInjection.checked('motor_friction:BL', float(m), 0.0)] for m in rng.uniform(1, 10, n)]
+    fl = [[FaultInjection.checked('motor_friction:BL', float(m), 0.0)]
+          for m in rng.uniform(1, 10, n)]
     b = BatchSimulator(p, n, overrides=over, faults=fl, initial_soc=rng.uniform(0.4, 0.7, n))
     b.step([2.5] * 4, 1.0)   # warm
     t = time.perf_counter()

@@ -154,7 +154,8 @@ FAULT_MODES: Dict[str, FaultMode] = {m.mode: m for m in (
               (10.0, 100.0), (4.0, _INF), 'power distribution', 'programmable rheostat (3.3.3)',
               'Rheostat of m ohms across the bus (0-100 ohm set-point, at most 600 W).'),
     FaultMode('motor_driver_degradation', FaultKind.COMPONENT, TargetKind.WHEEL, 'fraction', 1.0,
-              (0.6, 0.95), (0.1, 1.0), 'power distribution', 'aged electronic components (Table 2)',
+              (0.6, 0.95), (0.1, 1.0), 'power distribution',
+              'aged electronic components (Table 2)',
               'Motor controller efficiency multiplier: eta becomes m * eta_nominal, '
               'so the battery-side current i_bw = V_w i_w / (eta V_B) rises.'),
     FaultMode('motor_controller_disabled', FaultKind.COMPONENT, TargetKind.WHEEL, '', 0.0,
@@ -249,7 +250,8 @@ def validate_magnitude(fault: FaultId, magnitude: float) -> float:
     try:
         value = float(magnitude)
     except (TypeError, ValueError) as exc:
-        raise FaultMagnitudeError(f'{fault.text}: magnitude {magnitude!r} is not a number') from exc
+        raise FaultMagnitudeError(f'{fault.text}: magnitude {magnitude!r} '
+                                  'is not a number') from exc
     if math.isnan(value):
         raise FaultMagnitudeError(f'{fault.text}: magnitude is NaN')
     lo, hi = fault.mode.allowed_range

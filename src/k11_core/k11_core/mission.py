@@ -210,7 +210,8 @@ def distance_m(a: Waypoint, b: Waypoint) -> float:
 
 
 def path_length_m(mission: Mission, order: Sequence[int], from_start: bool = True) -> float:
-    """Length in m of the straight-leg path w0 -> order[0] -> ... (w0 omitted if not from_start)."""
+    """Length in m of the straight-leg path w0 -> order[0] -> ... (w0 omitted if not
+    from_start)."""
     points = ([mission.start] if from_start else []) + [mission.waypoint(i) for i in order]
     return float(sum(distance_m(a, b) for a, b in zip(points[:-1], points[1:])))
 

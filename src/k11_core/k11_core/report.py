@@ -185,15 +185,16 @@ def summary_text(record: RunRecord, summary: Optional[RunSummary] = None) -> str
            if math.isfinite(record.wall_time_s) and record.wall_time_s > 0 else ''),
         f'  distance:     {m.distance_m / 1000:9.3f} km',
         f'  energy:       {m.energy_wh:9.1f} Wh from the battery',
-        f'  final SOC:    {m.final_soc * 100:9.1f} %   min cell voltage {m.min_cell_voltage_v:.3f} V',
+        f'  final SOC:    {m.final_soc * 100:9.1f} %   '
+        f'min cell voltage {m.min_cell_voltage_v:.3f} V',
         f'  max winding:  {m.max_winding_temp_degc:9.1f} degC (limit 70)',
         f'  waypoints:    {len(m.reached)}/{len(m.planned)} of the plan reached, '
         f'reward {m.reward_collected:g} of {m.reward_available:g}',
         f'  plan:         {list(m.planned)}',
         f'  reached:      {list(m.reached)}',
-        f'  pose error:   (after {POSE_ERROR_SETTLE_S:g} s) position median {m.position_error_median_m:.2f} m, max '
-        f'{m.position_error_max_m:.2f} m; heading median {m.heading_error_median_deg:.2f} deg, '
-        f'max {m.heading_error_max_deg:.2f} deg',
+        f'  pose error:   (after {POSE_ERROR_SETTLE_S:g} s) position median '
+        f'{m.position_error_median_m:.2f} m, max {m.position_error_max_m:.2f} m; heading median '
+        f'{m.heading_error_median_deg:.2f} deg, max {m.heading_error_max_deg:.2f} deg',
     ]
     if record.faults:
         lines.append('  faults:       ' + '; '.join(f'{f} = {mag:g} at {t:.1f} s'

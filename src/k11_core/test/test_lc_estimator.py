@@ -22,6 +22,7 @@ from k11_core.types import SensorReading
 GEO = SensorGeometry(wheel_radius_m=0.15, gps_origin_lat_deg=37.41, gps_origin_lon_deg=-122.06,
                      earth_radius_m=6_371_000.0, mag_declination_rad=math.radians(13.5))
 MAG_M_UT, MAG_INCL_RAD = 48.0, math.radians(61.0)
+START_ERROR = (4.0, -3.0, math.radians(15.0))   # x m, y m, heading rad
 
 
 def synthetic_reading(t_s, x, y, th, v, omega, rng, gps_std=2.5, mag_std_ut=0.6,
@@ -65,7 +66,7 @@ def trajectory(duration_s=300.0, rate_hz=20.0, speed=0.5, start_heading=2.5):
     return t, x, y, wrap_angle(th), np.full(n, speed), omega
 
 
-def run_filter(seed, drop_gps=None, start_error=(4.0, -3.0, math.radians(15.0)),
+def run_filter(seed, drop_gps=None, start_error=START_ERROR,
                gps_hold_samples=1, mag_y_bias=None, gate=5.0):
     rng = np.random.default_rng(seed)
     t, x, y, th, v, w = trajectory()

@@ -39,7 +39,8 @@ def test_robust_controller_draws_less_current_at_the_same_mean_speed():
     i_prop, v_prop = drive_straight(proportional)
     i_robust, v_robust = drive_straight(robust)
     saving = 1.0 - i_robust / i_prop
-    print(f'\nBL friction x10 at {CRUISE_M_S} m/s: proportional {i_prop:.3f} A at {v_prop:.3f} m/s, '
-          f'robust {i_robust:.3f} A at {v_robust:.3f} m/s: {100 * saving:.1f} % less current')
+    print(f'\nBL friction x10 at {CRUISE_M_S} m/s: proportional {i_prop:.3f} A at '
+          f'{v_prop:.3f} m/s, robust {i_robust:.3f} A at {v_robust:.3f} m/s: '
+          f'{100 * saving:.1f} % less current')
     assert v_robust == pytest.approx(v_prop, rel=0.03), 'same mean speed'
     assert saving > 0.05, f'robust controller saves only {100 * saving:.1f} %'

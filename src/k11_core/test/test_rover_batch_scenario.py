@@ -17,8 +17,8 @@ def test_batch_equals_single_rovers():
     masses = np.array([110.0, 130.0, 150.0])
     faults = [[], [FaultInjection.checked('motor_friction:BL', 5.0, 10.0)],
               [FaultInjection.checked('parasitic_load', 0.3, 0.0)]]
-    b = BatchSimulator(p, 3, overrides={'mass_kg': masses}, faults=faults, initial_soc=[0.5, 0.6, 0.7],
-                       step_s=0.5, mech_substep_s=0.1)
+    b = BatchSimulator(p, 3, overrides={'mass_kg': masses}, faults=faults,
+                       initial_soc=[0.5, 0.6, 0.7], step_s=0.5, mech_substep_s=0.1)
     cmd = np.array([[2.5] * 4, [2.0, 2.0, 2.5, 2.5], [3.0, 1.0, 3.0, 1.0]])
     b.step(cmd, 100.0)
     for j in range(3):

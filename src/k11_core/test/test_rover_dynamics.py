@@ -62,7 +62,8 @@ def test_turn_in_place_ccw_closed_form_rate():
     d = p.half_diagonal_m
     cd = d * math.cos(p.gamma_rad)                 # = b / 2
     # J dw/dt = d cos(g) mu_s r sum(-side * w_w) - 4 d^2 mu_gr w = 0
-    om = cd * p.slip_friction_n_s_m * p.wheel_radius_m * 4 * a / (4 * d * d * p.rotational_friction_n_s_m)
+    om = (cd * p.slip_friction_n_s_m * p.wheel_radius_m * 4 * a
+          / (4 * d * d * p.rotational_friction_n_s_m))
     assert tr.omega_rad_s == pytest.approx(om, rel=1e-4)
     # below the kinematic skid-steer rate r a / (b / 2)
     assert tr.omega_rad_s < p.wheel_radius_m * a / cd
@@ -102,7 +103,8 @@ def test_sensor_equations_32_to_40():
     s = model.ideal_sensors(x)
     th, hl = 0.7, p.rover_length_m / 2
     assert s[LY.C_ACC] == pytest.approx(0.3 * math.cos(th) - 0.2 * hl * math.cos(th + math.pi / 2))
-    assert s[LY.C_ACC + 1] == pytest.approx(0.3 * math.sin(th) - 0.2 * hl * math.sin(th + math.pi / 2))
+    assert s[LY.C_ACC + 1] == pytest.approx(0.3 * math.sin(th)
+                                            - 0.2 * hl * math.sin(th + math.pi / 2))
     assert s[LY.C_ACC + 2] == pytest.approx(9.81)
     assert list(s[LY.C_GYRO:LY.C_GYRO + 3]) == pytest.approx([0.0, 0.0, 0.05])
     M, td, ti = p.mag_field_ut, p.mag_declination_rad, p.mag_inclination_rad

@@ -30,7 +30,8 @@ def test_catalogue_component_modes_all_handled():
 
 def test_kernel_fault_value_matches_value_at():
     faults = [FaultInjection.checked('motor_friction:FL', 10.0, 5.0, Progression.PROGRESSIVE, 0.5),
-              FaultInjection.checked('parasitic_resistance', 20.0, 3.0, Progression.PROGRESSIVE, 7.0),
+              FaultInjection.checked('parasitic_resistance', 20.0, 3.0,
+                                     Progression.PROGRESSIVE, 7.0),
               FaultInjection.checked('capacity_fade:cell_03', 0.2, 1.0),
               FaultInjection.checked('motor_driver_degradation:BR', 0.5, 2.0, 1, -0.01)]
     ft = LY.fault_table(faults)
@@ -52,8 +53,8 @@ def test_motor_friction_raises_current_and_temperature(nominal):
     assert tr.bus_current_a > nominal.bus_current_a
     # the PID keeps the faulty wheel at its command
     assert tr.wheel_speed_rad_s[2] == pytest.approx(U, rel=1e-3)
-    np.testing.assert_allclose(tr.winding_current_a[[0, 1, 3]], nominal.winding_current_a[[0, 1, 3]],
-                               rtol=0.02)
+    np.testing.assert_allclose(tr.winding_current_a[[0, 1, 3]],
+                               nominal.winding_current_a[[0, 1, 3]], rtol=0.02)
 
 
 def test_motor_friction_transient_slows_the_wheel():
@@ -148,8 +149,9 @@ def test_progressive_friction_ramps():
 
 
 def test_sensor_faults_through_injector():
-    sim = Simulator(seed=0, faults=[FaultInjection.checked('sensor_bias:cell_voltage_01', 0.5, 1.0),
-                                    FaultInjection.checked('sensor_dropout:gyro_z', 0.0, 1.0)])
+    sim = Simulator(seed=0,
+                    faults=[FaultInjection.checked('sensor_bias:cell_voltage_01', 0.5, 1.0),
+                            FaultInjection.checked('sensor_dropout:gyro_z', 0.0, 1.0)])
     sim.step([U] * 4, 0.5)
     r0 = sim.sensors()
     assert abs(r0.cell_voltage_v[0] - sim.truth().cell_voltage_v[0]) < 0.02

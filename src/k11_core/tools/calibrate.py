@@ -45,7 +45,8 @@ FREE_ENERGY = {
     'axle_viscous_friction_nms': (0.05, 3.0, 'gearhead + bearing viscous loss at the wheel'),
     'slip_friction_n_s_m': (10.0, 3000.0, 'loose sand (soft) to firm ground (stiff)'),
     'controller_quiescent_power_w': (0.01, 2.0, 'logic supply of a digital motion controller'),
-    'nominal_initial_soc': (0.35, 0.80, 'well below full charge (REFERENCE.md 1: ~57 % to first order)'),
+    'nominal_initial_soc': (0.35, 0.80,
+                            'well below full charge (REFERENCE.md 1: ~57 % to first order)'),
 }
 # Stage 2 (thermal, with the energy parameters fixed)
 FREE_THERMAL = {
@@ -78,7 +79,8 @@ def energy_figures(p: RoverParameters, H: float, h: float):
     from k11_core.faults import FaultInjection
     a = {'nominal_eod_s': straight_eod(p, 0.5, H=H, h=h)['eod_s'],
          'parasitic_eod_s': straight_eod(
-             p, 0.5, faults=[FaultInjection.checked('parasitic_load', 0.1, 50.0)], H=H, h=h)['eod_s'],
+             p, 0.5, faults=[FaultInjection.checked('parasitic_load', 0.1, 50.0)],
+             H=H, h=h)['eod_s'],
          'prop_eod_03_s': friction_drive(p, 0.3, False, H, h)['eod_s'],
          'prop_eod_04_s': friction_drive(p, 0.4, False, H, h)['eod_s']}
     for s, tag in ((0.5, '05'), (0.4, '04'), (0.3, '03')):
@@ -274,7 +276,8 @@ def write_readme(text: str) -> None:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument('--write', action='store_true', help='write params.py and the README table')
     ap.add_argument('--table-only', action='store_true', help='no fit: evaluate the defaults')
     ap.add_argument('--max-nfev', type=int, default=200)
@@ -291,8 +294,9 @@ def main() -> int:
     extra = (f"\nFig. 8 (one cell from 22 % SOC to 3.0 V) under other loads: BL friction x10 at "
              f"0.5 m/s with the proportional LC ({a['fig8_prop_current_a']:.2f} A pack) "
              f"{a['fig8_prop_eod_s']:.0f} s; with the friction-robust LC "
-             f"({a['fig8_robust_current_a']:.2f} A) {a['fig8_robust_eod_s']:.0f} s. A cell reaches "
-             f"3.0 V at 1800 s from 22 % SOC at a constant {a['fig8_cell_current_for_1800s_a']:.3f} A "
+             f"({a['fig8_robust_current_a']:.2f} A) {a['fig8_robust_eod_s']:.0f} s. A cell "
+             f"reaches 3.0 V at 1800 s from 22 % SOC at a constant "
+             f"{a['fig8_cell_current_for_1800s_a']:.3f} A "
              f"per cell ({2 * a['fig8_cell_current_for_1800s_a']:.2f} A pack), "
              f"{2 * a['fig8_cell_current_for_1800s_a'] / a['nominal_bus_current_a']:.1f} x the "
              f"nominal mission current ({a['nominal_bus_current_a']:.3f} A) that rows 1-2 imply.")

@@ -15,5 +15,6 @@ from .params import RoverParameters, load_rover_parameters
 from .scenario import Scenario, load_scenario, straight_command
 from .simulator import RunResult, Simulator
 
-__all__ = ['RoverParameters', 'load_rover_parameters', 'RoverModel', 'Simulator', 'TruthState', 'EolEvent',
-           'BatchSimulator', 'load_scenario', 'Scenario', 'RunResult', 'straight_command']
+__all__ = ['RoverParameters', 'load_rover_parameters', 'RoverModel', 'Simulator', 'TruthState',
+           'EolEvent', 'BatchSimulator', 'load_scenario', 'Scenario', 'RunResult',
+           'straight_command']

@@ -245,7 +245,8 @@ def fault_value(ft, j, t):
 
 @njit
 def eval_faults(ft, t, pv, eff):
-    """Effective (fault-modified) parameters at time t (paper 4.2: faults are parameter changes)."""
+    """Effective (fault-modified) parameters at time t (paper 4.2: faults are parameter
+    changes)."""
     for w in range(NW):
         eff[E_MUF + w] = pv[P_MUF]
         eff[E_ETA + w] = pv[P_ETA]

@@ -74,8 +74,8 @@ def stop_mask(names: Sequence[str]) -> int:
         elif name == 'bms_cutoff':
             mask |= 32
         else:
-            raise ValueError(f"unknown event '{name}'; expected battery_eod, winding_overtemp[:W], "
-                             'bms_cutoff or any')
+            raise ValueError(f"unknown event '{name}'; expected battery_eod, "
+                             'winding_overtemp[:W], bms_cutoff or any')
     return mask
 
 
@@ -262,7 +262,8 @@ class RoverModel:
 
     def threshold_met(self, x: np.ndarray) -> Dict[str, bool]:
         p = self.params
-        out = {'battery_eod': bool(np.min(x[LY.S_VCELL:LY.S_VCELL + LY.NC]) < p.cell_eod_voltage_v)}
+        out = {'battery_eod': bool(np.min(x[LY.S_VCELL:LY.S_VCELL + LY.NC])
+                                   < p.cell_eod_voltage_v)}
         for k, w in enumerate(WHEELS):
             out[f'winding_overtemp:{w}'] = bool(x[LY.S_TD + k] > p.winding_temp_limit_degc)
         return out

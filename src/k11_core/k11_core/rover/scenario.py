@@ -80,7 +80,8 @@ class Scenario:
         return Simulator(self.parameters, seed=self.seed, initial_soc=self.initial_soc,
                          sensor_rate_hz=self.sensor_rate_hz, faults=self.faults)
 
-    def wheel_command(self, t_s: float = math.inf, speed_m_s: Optional[float] = None) -> np.ndarray:
+    def wheel_command(self, t_s: float = math.inf,
+                      speed_m_s: Optional[float] = None) -> np.ndarray:
         """Reference straight-line command at time t_s (friction-robust weights use the
         friction multipliers in force at t_s)."""
         speed = self.cruise_speed_m_s if speed_m_s is None else speed_m_s
@@ -88,7 +89,8 @@ class Scenario:
         return straight_command(self.parameters, speed, mu, self.locomotion == 'friction_robust')
 
 
-def friction_in_force(p: RoverParameters, faults: Sequence[FaultInjection], t_s: float) -> np.ndarray:
+def friction_in_force(p: RoverParameters, faults: Sequence[FaultInjection],
+                      t_s: float) -> np.ndarray:
     """Axle viscous friction mu_f of each wheel at t_s (N m s/rad)."""
     mu = np.full(4, p.axle_viscous_friction_nms)
     for f in faults:
@@ -107,12 +109,10 @@ def straight_command(p: RoverParameters, speed_m_s: float, mu_f=None,
     u = speed_m_s / p.wheel_radius_m
     cmd = np.full(4, u)
     if friction_robust:
+        # Eqs. 52-55 as the locomotion controller computes them (one definition).
+        from ..lc.controllers import differential_factors
         mu = np.full(4, p.axle_viscous_friction_nms) if mu_f is None else np.asarray(mu_f, float)
-        fl, fr, bl, br = mu
-        cmd = np.array([u * 2.0 / (1.0 + (1.0 + fl) / (1.0 + bl)),     # eq. 52
-                        u * 2.0 / (1.0 + (1.0 + fr) / (1.0 + br)),     # eq. 53
-                        u * 2.0 / (1.0 + (1.0 + bl) / (1.0 + fl)),     # eq. 54
-                        u * 2.0 / (1.0 + (1.0 + br) / (1.0 + fr))])    # eq. 55
+        cmd = u * differential_factors(mu)
     return cmd
 
 
