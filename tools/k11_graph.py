@@ -59,6 +59,8 @@ it does not matter):
 Every problem is a :class:`GraphError` with a one-line message naming the file,
 the entry (``launch[INDEX]`` with its tag and name) and the problem.
 """
+from __future__ import annotations
+
 import json
 import math
 import os
@@ -66,8 +68,26 @@ import re
 import shlex
 import shutil
 from dataclasses import dataclass, field, replace
+from typing import (
+    TYPE_CHECKING,
+    Any,
+    Callable,
+    Dict,
+    List,
+    Mapping,
+    NoReturn,
+    Optional,
+    Sequence,
+    Tuple,
+    Union,
+)
 
 import yaml
+
+if TYPE_CHECKING:
+    # A parameter value (ProcessSpec.parameters): a scalar or a tuple of one kind.
+    Scalar = Union[bool, int, float, str]
+    ParamValue = Union[Scalar, Tuple[Scalar, ...]]
 
 WORKSPACE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 INSTALL_DIR = os.path.join(WORKSPACE, 'install')
@@ -112,10 +132,10 @@ class Graph:
     processes: tuple
 
     @property
-    def labels(self):
+    def labels(self) -> Tuple[str, ...]:
         return tuple(p.label for p in self.processes)
 
-    def process(self, label):
+    def process(self, label: str) -> ProcessSpec:
         for p in self.processes:
             if p.label == label:
                 return p
@@ -138,14 +158,16 @@ _ARG_NAME_RE = re.compile(r'[A-Za-z_][A-Za-z0-9_.-]*')
 _SUBSTITUTIONS = ('var', 'env', 'find-pkg-share')
 
 
-def find_pkg_share_in(install_dir):
+def find_pkg_share_in(install_dir: str) -> Callable[[str], str]:
     """A find-pkg-share for an isolated colcon install space: ``<install>/<PKG>/share/<PKG>``."""
-    def find_pkg_share(package):
+    def find_pkg_share(package: str) -> str:
         return os.path.join(install_dir, package, 'share', package)
     return find_pkg_share
 
 
-def load_graph(path, arg_values=None, find_pkg_share=None, environ=None):
+def load_graph(path: str, arg_values: Optional[Mapping[str, Any]] = None,
+               find_pkg_share: Optional[Callable[[str], str]] = None,
+               environ: Optional[Mapping[str, str]] = None) -> Graph:
     """Read a graph file (see the module doc); ``arg_values`` override ``arg`` defaults."""
     try:
         with open(path, encoding='utf-8') as handle:
@@ -155,7 +177,10 @@ def load_graph(path, arg_values=None, find_pkg_share=None, environ=None):
     return parse_graph(text, path, arg_values, find_pkg_share, environ)
 
 
-def parse_graph(text, path='<string>', arg_values=None, find_pkg_share=None, environ=None):
+def parse_graph(text: str, path: str = '<string>',
+                arg_values: Optional[Mapping[str, Any]] = None,
+                find_pkg_share: Optional[Callable[[str], str]] = None,
+                environ: Optional[Mapping[str, str]] = None) -> Graph:
     """Parse graph text. ``find_pkg_share(pkg) -> str`` resolves ``$(find-pkg-share PKG)``
     (default: this workspace's ``install/PKG/share/PKG``); ``environ`` serves ``$(env ...)``
     (default ``os.environ``)."""
@@ -166,12 +191,14 @@ class _SubstitutionError(Exception):
     pass
 
 
-def _type_name(value):
+def _type_name(value: Any) -> str:
     return 'null' if value is None else type(value).__name__
 
 
 class _Parser:
-    def __init__(self, path, arg_values, find_pkg_share, environ):
+    def __init__(self, path: str, arg_values: Optional[Mapping[str, Any]],
+                 find_pkg_share: Optional[Callable[[str], str]],
+                 environ: Optional[Mapping[str, str]]) -> None:
         self.path = path
         self.find_pkg_share = find_pkg_share or find_pkg_share_in(INSTALL_DIR)
         self.environ = os.environ if environ is None else environ
@@ -181,13 +208,13 @@ class _Parser:
         self.where = ''
 
     # -- errors --------------------------------------------------------------
-    def fail(self, problem):
+    def fail(self, problem: str) -> NoReturn:
         where = f'{self.where}: ' if self.where else ''
         message = f'{self.path}: {where}{problem}'
         raise GraphError(' '.join(message.split('\n')))
 
     # -- the document --------------------------------------------------------
-    def parse(self, text):
+    def parse(self, text: str) -> Graph:
         try:
             doc = yaml.safe_load(text)
         except yaml.YAMLError as exc:
@@ -221,7 +248,7 @@ class _Parser:
             processes.append(spec)
         return Graph(path=self.path, args=args, processes=tuple(processes))
 
-    def entry_tag(self, entry):
+    def entry_tag(self, entry: Any) -> Tuple[str, Dict[str, Any]]:
         if not isinstance(entry, dict) or len(entry) != 1:
             got = (f'keys {", ".join(map(str, entry))}' if isinstance(entry, dict)
                    else _type_name(entry))
@@ -238,7 +265,7 @@ class _Parser:
             self.fail(f'{tag} needs a mapping with {required}, got {_type_name(body)}')
         return tag, body
 
-    def check_keys(self, tag, body):
+    def check_keys(self, tag: str, body: Dict[str, Any]) -> None:
         required, optional = _TAGS[tag]
         for key in body:
             if key not in required and key not in optional:
@@ -248,7 +275,8 @@ class _Parser:
                 self.fail(f'missing required key {key!r}')
 
     # -- values --------------------------------------------------------------
-    def string(self, body, key, what=None, substitute=True, allow_empty=False):
+    def string(self, body: Dict[str, Any], key: str, what: Optional[str] = None,
+               substitute: bool = True, allow_empty: bool = False) -> str:
         value = body[key]
         what = what or repr(key)
         if not isinstance(value, str):
@@ -259,14 +287,14 @@ class _Parser:
             self.fail(f'{what} is empty')
         return value
 
-    def expand(self, text, what):
+    def expand(self, text: str, what: str) -> str:
         """Resolve the substitutions of one string value."""
         try:
             return ''.join(value for _, value in self.fragments(text))
         except _SubstitutionError as exc:
             self.fail(f'{what}: {exc}')
 
-    def words(self, text, what):
+    def words(self, text: str, what: str) -> Tuple[str, ...]:
         """Split a command-line string like a shell; substituted values stay one word."""
         try:
             fragments = self.fragments(text)
@@ -287,7 +315,7 @@ class _Parser:
         return tuple(re.sub('\x00([0-9]+)\x00', lambda m: values[int(m.group(1))], w)
                      for w in words)
 
-    def fragments(self, text):
+    def fragments(self, text: str) -> List[Tuple[bool, str]]:
         """[(is_substitution, text)] of a template string."""
         out, i = [], 0
         while i < len(text):
@@ -301,7 +329,7 @@ class _Parser:
             out.append((True, value))
         return out
 
-    def substitution(self, text, i):
+    def substitution(self, text: str, i: int) -> Tuple[str, int]:
         """Parse and evaluate ``$(NAME ARG...)`` whose ``$(`` ends at i; -> (value, end)."""
         match = _NAME_RE.match(text, i)
         if not match:
@@ -323,7 +351,7 @@ class _Parser:
             args.append(arg)
         return self.evaluate(name, args), i
 
-    def argument(self, text, i):
+    def argument(self, text: str, i: int) -> Tuple[str, int]:
         parts = []
         while i < len(text) and text[i] not in ' \t)':
             if text.startswith('$(', i):
@@ -340,7 +368,7 @@ class _Parser:
                 i += 1
         return ''.join(parts), i
 
-    def evaluate(self, name, args):
+    def evaluate(self, name: str, args: List[str]) -> str:
         if name not in _SUBSTITUTIONS:
             raise _SubstitutionError(
                 f'unsupported substitution $({name} ...) (the K11 graph subset has '
@@ -372,7 +400,7 @@ class _Parser:
             raise _SubstitutionError(f'$(find-pkg-share {args[0]}) found no package')
         return share
 
-    def param_value(self, value, what):
+    def param_value(self, value: Any, what: str) -> ParamValue:
         if isinstance(value, (bool, int, float)):
             return value
         if isinstance(value, str):
@@ -393,7 +421,7 @@ class _Parser:
         self.fail(f'{what} must be a string, number, boolean or a list of one of those, got '
                   f'{_type_name(value)} {value!r}')
 
-    def mapping_list(self, body, key):
+    def mapping_list(self, body: Dict[str, Any], key: str) -> List[Dict[str, Any]]:
         items = body[key]
         if not isinstance(items, list):
             self.fail(f'{key!r} must be a list, got {_type_name(items)}')
@@ -402,7 +430,8 @@ class _Parser:
                 self.fail(f'{key}[{k}] must be a mapping, got {_type_name(item)} {item!r}')
         return items
 
-    def pairs(self, body, key, first, second, allow_empty_second=False):
+    def pairs(self, body: Dict[str, Any], key: str, first: str, second: str,
+              allow_empty_second: bool = False) -> Tuple[Tuple[str, str], ...]:
         out = []
         for k, item in enumerate(self.mapping_list(body, key)):
             for name in item:
@@ -418,7 +447,7 @@ class _Parser:
         return tuple(out)
 
     # -- entries -------------------------------------------------------------
-    def arg(self, body):
+    def arg(self, body: Dict[str, Any]) -> Tuple[str, str]:
         name = self.string(body, 'name', substitute=False)
         if not _ARG_NAME_RE.fullmatch(name):
             self.fail(f'arg name {name!r} is not an identifier')
@@ -433,7 +462,7 @@ class _Parser:
         self.vars[name] = value
         return name, value
 
-    def node(self, body):
+    def node(self, body: Dict[str, Any]) -> ProcessSpec:
         package = self.string(body, 'pkg')
         executable = self.string(body, 'exec')
         if '/' in executable:
@@ -481,12 +510,12 @@ class _Parser:
                            parameters=tuple(parameters), param_files=tuple(param_files),
                            remaps=remaps, extra_args=extra_args, ros_args=ros_args, env=env)
 
-    def label(self, label):
+    def label(self, label: str) -> str:
         if not _usable_label(label):
             self.fail(f'label {label!r} is not usable as a name (no "/" or spaces)')
         return label
 
-    def executable(self, body):
+    def executable(self, body: Dict[str, Any]) -> ProcessSpec:
         cmd = self.words(self.string(body, 'cmd', substitute=False), "'cmd'")
         if not cmd:
             self.fail("'cmd' has no words")
@@ -498,7 +527,7 @@ class _Parser:
         return ProcessSpec(label=label, kind='executable', cmd=cmd, env=env)
 
 
-def _entry_name(tag, body):
+def _entry_name(tag: str, body: Any) -> str:
     if not isinstance(body, dict):
         return '?'
     name = body.get('name')
@@ -513,18 +542,18 @@ def _entry_name(tag, body):
     return '?'
 
 
-def _usable_label(label):
+def _usable_label(label: Any) -> bool:
     return (isinstance(label, str) and bool(label) and label not in ('.', '..')
             and '/' not in label and not any(c.isspace() for c in label))
 
 
-def _scalar_kind(value):
+def _scalar_kind(value: Scalar) -> str:
     if isinstance(value, bool):
         return 'bool'
     return {int: 'int', float: 'float', str: 'str'}[type(value)]
 
 
-def _arg_string(value):
+def _arg_string(value: Any) -> str:
     if isinstance(value, bool):
         return 'true' if value else 'false'
     return str(value)
@@ -538,7 +567,7 @@ def _arg_string(value):
 _RCL_BOOLS = {'y', 'yes', 'n', 'no', 'true', 'false', 'on', 'off'}
 
 
-def _plain_ok(text, in_list):
+def _plain_ok(text: str, in_list: bool) -> bool:
     """Whether ``text`` unquoted reads back as exactly this string (PyYAML and rcl)."""
     if not text or text != text.strip() or text.lower() in _RCL_BOOLS:
         return False
@@ -558,13 +587,13 @@ def _plain_ok(text, in_list):
     return loaded == ([text] if in_list else text)
 
 
-def _quote(text):
+def _quote(text: str) -> str:
     if all(c.isprintable() for c in text):
         return "'" + text.replace("'", "''") + "'"
     return json.dumps(text)  # a YAML double-quoted scalar
 
 
-def _format_scalar(value, in_list=False):
+def _format_scalar(value: Scalar, in_list: bool = False) -> str:
     if isinstance(value, bool):
         return 'true' if value else 'false'
     if isinstance(value, int):
@@ -584,14 +613,14 @@ def _format_scalar(value, in_list=False):
     raise TypeError(f'not a parameter value: {value!r}')
 
 
-def format_param_value(value):
+def format_param_value(value: Union[Scalar, Sequence[Scalar]]) -> str:
     """A parameter value in ROS's YAML syntax for ``-p name:=VALUE``."""
     if isinstance(value, (tuple, list)):
         return '[' + ', '.join(_format_scalar(v, in_list=True) for v in value) + ']'
     return _format_scalar(value)
 
 
-def command_line(spec, install_dir=INSTALL_DIR):
+def command_line(spec: ProcessSpec, install_dir: str = INSTALL_DIR) -> List[str]:
     """The argv that starts ``spec`` (node executables from ``install_dir``, isolated layout)."""
     if spec.kind == 'executable':
         return list(spec.cmd)
@@ -613,14 +642,15 @@ def command_line(spec, install_dir=INSTALL_DIR):
     return [exe, *spec.extra_args, *(['--ros-args', *ros] if ros else [])]
 
 
-def process_env(spec, base=None):
+def process_env(spec: ProcessSpec, base: Optional[Mapping[str, str]] = None) -> Dict[str, str]:
     """The environment of ``spec``'s process: ``base`` (default os.environ) plus its env."""
     env = dict(os.environ if base is None else base)
     env.update(spec.env)
     return env
 
 
-def check_executables(graph, install_dir=INSTALL_DIR, env=None):
+def check_executables(graph: Graph, install_dir: str = INSTALL_DIR,
+                      env: Optional[Mapping[str, str]] = None) -> List[str]:
     """Problems that would stop the graph from starting, as one-line strings (empty: fine).
 
     Node executables must exist and be executable; an executable's first word must be
@@ -657,7 +687,8 @@ def check_executables(graph, install_dir=INSTALL_DIR, env=None):
 # Changing and writing
 # ----------------------------------------------------------------------------
 
-def replace_role(graph, role_label, replacement):
+def replace_role(graph: Graph, role_label: str,
+                 replacement: Union[str, Sequence[str]]) -> Graph:
     """A new graph whose process ``role_label`` is ``replacement`` (added at the end if absent).
 
     ``replacement`` is ``(PKG, EXE)``: a node of another package, named ``role_label``
@@ -702,7 +733,7 @@ def replace_role(graph, role_label, replacement):
     return Graph(path=graph.path, args=dict(graph.args), processes=processes)
 
 
-def _literal(value, where, graph):
+def _literal(value: Any, where: str, graph: Graph) -> Any:
     """A resolved string written back: it must not read as a substitution."""
     if isinstance(value, str) and '$(' in value:
         raise GraphError(f'{graph.path}: to_yaml: {where} {value!r} contains "$(", which a '
@@ -710,7 +741,7 @@ def _literal(value, where, graph):
     return value
 
 
-def to_yaml(graph):
+def to_yaml(graph: Graph) -> str:
     """The graph (substitutions resolved) in the launch format; parse_graph reads it back."""
     entries = []
     for name, value in graph.args.items():
@@ -719,7 +750,7 @@ def to_yaml(graph):
     for spec in graph.processes:
         who = f'{spec.label!r}'
 
-        def lit(value, what, who=who):
+        def lit(value: Any, what: str, who: str = who) -> Any:
             return _literal(value, f'{who} {what}', graph)
 
         env = [{'name': lit(k, 'env name'), 'value': lit(v, 'env value')} for k, v in spec.env]

@@ -27,6 +27,8 @@ and ``_exit``.
 :class:`ProgressWatch` tells a hung graph (simulated time no longer advancing)
 from a slow one.
 """
+from __future__ import annotations
+
 import ctypes
 import ctypes.util
 import os
@@ -34,6 +36,10 @@ import signal
 import subprocess
 import sys
 import time
+from typing import TYPE_CHECKING, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+
+if TYPE_CHECKING:
+    from types import FrameType
 
 __all__ = ['Child', 'ProcessSupervisor', 'ProgressWatch', 'exit_code_for_signal',
            'STOP_SIGNALS']
@@ -43,7 +49,7 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 _POLL_S = 0.02
 
 
-def _load_prctl():
+def _load_prctl() -> Optional[Callable[..., int]]:
     if not sys.platform.startswith('linux'):
         return None
     try:
@@ -60,12 +66,12 @@ def _load_prctl():
 _PRCTL = _load_prctl()  # resolved here, in the parent: the child only calls it
 
 
-def exit_code_for_signal(signum):
+def exit_code_for_signal(signum: int) -> int:
     """The runner's exit code after a stop signal: 130 for SIGINT and SIGHUP, 143 for SIGTERM."""
     return 143 if signum == signal.SIGTERM else 130
 
 
-def _die_with_parent(parent_pid):
+def _die_with_parent(parent_pid: int) -> Callable[[], None]:
     """A preexec_fn: SIGTERM when the parent dies; exit if it already has.
 
     It also gives the child the default disposition of the stop signals: a
@@ -77,7 +83,7 @@ def _die_with_parent(parent_pid):
     sigterm = int(signal.SIGTERM)
     stop_signals = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
-    def preexec():
+    def preexec() -> None:
         for signum in stop_signals:
             signal.signal(signum, signal.SIG_DFL)
         if prctl is not None:
@@ -90,7 +96,8 @@ def _die_with_parent(parent_pid):
 class Child:
     """A started process: ``label``, ``cmd``, ``log_path``, ``pid``, ``popen``, ``returncode``."""
 
-    def __init__(self, label, cmd, log_path, popen):
+    def __init__(self, label: str, cmd: Sequence[str], log_path: str,
+                 popen: subprocess.Popen[bytes]) -> None:
         self.label = label
         self.cmd = list(cmd)
         self.log_path = log_path
@@ -98,18 +105,18 @@ class Child:
         self.pid = popen.pid
 
     @property
-    def returncode(self):
+    def returncode(self) -> Optional[int]:
         """None while running (or not yet reaped), else the exit code (-N: killed by N)."""
         return self.popen.returncode
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f'Child({self.label!r}, pid={self.pid}, returncode={self.returncode})'
 
 
 class ProcessSupervisor:
     """Starts, watches and stops the runner's child processes (see the module doc)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._children = {}  # label -> Child, in start order
         self._reported = set()
         self._stopping = False
@@ -119,7 +126,8 @@ class ProcessSupervisor:
         self.signals_received = []  # every stop signal that arrived, in order
 
     # -- starting ------------------------------------------------------------
-    def start(self, label, cmd, log_path, env=None):
+    def start(self, label: str, cmd: Sequence[str], log_path: str,
+              env: Optional[Mapping[str, str]] = None) -> Child:
         """Start ``cmd`` (argv list) as ``label``; ``env`` None inherits the runner's."""
         old = self._children.get(label)
         if old is not None and not self._exited(old):
@@ -139,20 +147,20 @@ class ProcessSupervisor:
 
     # -- watching ------------------------------------------------------------
     @property
-    def children(self):
+    def children(self) -> Dict[str, Child]:
         """label -> Child of every process started (latest per label), in start order."""
         return dict(self._children)
 
     @property
-    def pids(self):
+    def pids(self) -> Dict[str, int]:
         """label -> pid of every process started (latest per label)."""
         return {label: child.pid for label, child in self._children.items()}
 
-    def alive(self, label):
+    def alive(self, label: str) -> bool:
         """Whether ``label``'s process is still running (KeyError if never started)."""
         return not self._exited(self._children[label])
 
-    def poll(self):
+    def poll(self) -> List[Tuple[str, Optional[int]]]:
         """[(label, returncode)] of children that exited since the last call."""
         exited = []
         for label, child in list(self._children.items()):
@@ -161,7 +169,7 @@ class ProcessSupervisor:
                 exited.append((label, child.returncode))
         return exited
 
-    def _exited(self, child):
+    def _exited(self, child: Child) -> bool:
         """Reap ``child`` if it has exited (its process group goes with it); -> exited?"""
         if child.popen.returncode is not None:
             return True
@@ -178,14 +186,15 @@ class ProcessSupervisor:
         return True
 
     @staticmethod
-    def _signal_group(child, signum):
+    def _signal_group(child: Child, signum: int) -> None:
         try:
             os.killpg(child.pid, signum)
         except (ProcessLookupError, PermissionError):
             pass
 
     # -- stopping ------------------------------------------------------------
-    def stop_all(self, grace_s=10.0, term_grace_s=3.0, first_signal=signal.SIGINT):
+    def stop_all(self, grace_s: float = 10.0, term_grace_s: float = 3.0,
+                 first_signal: int = signal.SIGINT) -> Dict[str, Optional[int]]:
         """Stop every child: ``first_signal`` (SIGINT) to each process group, up to
         ``grace_s`` for all to exit, then SIGTERM and up to min(grace_s, term_grace_s),
         then SIGKILL. Returns label -> returncode of every child. Idempotent. A second
@@ -220,11 +229,11 @@ class ProcessSupervisor:
             self._escalate = False
         return {label: child.returncode for label, child in self._children.items()}
 
-    def _running(self):
+    def _running(self) -> List[Child]:
         return [child for child in list(self._children.values()) if not self._exited(child)]
 
     # -- signals -------------------------------------------------------------
-    def install_signal_handlers(self, callback):
+    def install_signal_handlers(self, callback: Callable[[int], None]) -> None:
         """On SIGINT, SIGTERM or SIGHUP: record it and call ``callback(signum)`` (first
         signal only). A SIGINT after the first stop signal, or during stop_all, stops every
         child at once (stop_all with grace 0). Main thread only."""
@@ -233,7 +242,7 @@ class ProcessSupervisor:
             previous = signal.signal(signum, self._on_signal)
             self._previous_handlers.setdefault(signum, previous)
 
-    def restore_signal_handlers(self):
+    def restore_signal_handlers(self) -> None:
         """Put back the handlers that install_signal_handlers replaced."""
         for signum, previous in self._previous_handlers.items():
             signal.signal(signum, previous if previous is not None else signal.SIG_DFL)
@@ -241,11 +250,11 @@ class ProcessSupervisor:
         self._callback = None
 
     @property
-    def stop_signal(self):
+    def stop_signal(self) -> Optional[int]:
         """The first stop signal received, or None."""
         return self.signals_received[0] if self.signals_received else None
 
-    def _on_signal(self, signum, frame):
+    def _on_signal(self, signum: int, frame: Optional[FrameType]) -> None:
         first = not self.signals_received
         self.signals_received.append(signum)
         if signum == signal.SIGINT and (not first or self._stopping):
@@ -261,13 +270,14 @@ class ProgressWatch:
     """Whether progress (simulated time) has stopped advancing for ``hang_timeout_s`` of
     wall time on ``clock``. The watch starts at construction."""
 
-    def __init__(self, hang_timeout_s, clock=time.monotonic):
+    def __init__(self, hang_timeout_s: float,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         self.hang_timeout_s = float(hang_timeout_s)
         self.clock = clock
         self.value = None
         self.last_advance = clock()
 
-    def update(self, progress_value):
+    def update(self, progress_value: float) -> None:
         """Report the current progress; only an increase restarts the stall timer."""
         value = float(progress_value)
         if value != value:  # NaN: no information
@@ -276,9 +286,9 @@ class ProgressWatch:
             self.value = value
             self.last_advance = self.clock()
 
-    def stalled_for_s(self):
+    def stalled_for_s(self) -> float:
         """Wall seconds since progress last increased (or since the start)."""
         return self.clock() - self.last_advance
 
-    def stalled(self):
+    def stalled(self) -> bool:
         return self.stalled_for_s() >= self.hang_timeout_s

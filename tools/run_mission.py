@@ -38,6 +38,8 @@ Results are saved in every case that started the graph.
 Until the decision maker exists, the plan is the exact shortest open tour
 through every goal at the cruise speed.
 """
+from __future__ import annotations
+
 import argparse
 import datetime
 import json
@@ -48,6 +50,7 @@ import signal
 import sys
 import tempfile
 import time
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, Union
 
 # Generated messages check their fields (Jazzy skips it unless set); read at the
 # import of each message module, so before any; the children get it too.
@@ -60,6 +63,7 @@ sys.path.insert(0, TOOLS)
 import numpy as np  # noqa: E402
 
 from k11_graph import (  # noqa: E402
+    Graph,
     GraphError,
     check_executables,
     command_line,
@@ -69,6 +73,13 @@ from k11_graph import (  # noqa: E402
     to_yaml,
 )
 from k11_supervise import ProcessSupervisor, ProgressWatch  # noqa: E402
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
+
+    from k11_core.mission import Mission
+    from k11_core.rover import Scenario
+    from k11_msgs.msg import GroundTruth
 
 DEFAULT_GRAPH = os.path.join(TOOLS, 'graphs', 'reference.launch.yaml')
 RECORD_PERIOD_S = 1.0  # simulated s between recorded samples (plots, summary)
@@ -89,17 +100,17 @@ LATE_DISCOVERY_S = 15.0  # during the first wall seconds of a run, keep looking 
 class UsageError(Exception):
     """A bad option or file: one line, exit code 2, nothing started."""
 
-    def __str__(self):
+    def __str__(self) -> str:
         # Parser messages (YAML) span lines: the runner's error is one line.
         return ' '.join(super().__str__().split())
 
 
-def _file_error(what, path, exc):
+def _file_error(what: str, path: str, exc: Exception) -> UsageError:
     text = str(exc)
     return UsageError(text if path in text else f'{what} {path}: {text}')
 
 
-def parse_args(argv):
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog='Exit codes: ' + __doc__.split('Exit codes: ')[1]
@@ -155,7 +166,7 @@ def parse_args(argv):
     return p.parse_args(argv)
 
 
-def scenario_path(name_or_path):
+def scenario_path(name_or_path: str) -> str:
     from k11_core.rover.scenario import scenario_dir
     if os.path.isfile(name_or_path):
         return os.path.abspath(name_or_path)
@@ -166,12 +177,12 @@ def scenario_path(name_or_path):
     raise UsageError(f"unknown scenario '{name_or_path}': not a file, and not one of {known}")
 
 
-def _positive(name, value):
+def _positive(name: str, value: float) -> None:
     if not (math.isfinite(value) and value > 0.0):
         raise UsageError(f'{name} must be a positive number of seconds, got {value:g}')
 
 
-def validate(args):
+def validate(args: argparse.Namespace) -> Tuple[str, Scenario, str, Mission, float]:
     """Check every option and file before anything starts; returns the loaded inputs.
 
     Fills args.max_sim_time, args.speed and args.controller from the scenario
@@ -220,7 +231,7 @@ def validate(args):
     return scenario_file, scenario, mission_file, mission, speed
 
 
-def apply_scenario(args, scenario, scenario_file):
+def apply_scenario(args: argparse.Namespace, scenario: Scenario, scenario_file: str) -> None:
     """The scenario's run settings, where the file sets them and no option overrides."""
     given = set(scenario.keys_given)
     where = f"scenario '{scenario_file}'"
@@ -239,7 +250,7 @@ def apply_scenario(args, scenario, scenario_file):
     args.stop_on = tuple(scenario.stop_on) if 'stop_on' in given else None
 
 
-def ends_the_run(event_name, stop_on):
+def ends_the_run(event_name: str, stop_on: Optional[Sequence[str]]) -> bool:
     """Whether an EOL event (battery_eod, winding_overtemp:BL, bms_cutoff) is one the
     scenario's stop_on names (None: every event ends the run)."""
     if stop_on is None:
@@ -249,7 +260,7 @@ def ends_the_run(event_name, stop_on):
                for stop in stop_on)
 
 
-def build_graph(args, scenario_file):
+def build_graph(args: argparse.Namespace, scenario_file: str) -> Tuple[Graph, List[str]]:
     """The run's graph: the file, the role replacements, the sync participants."""
     arg_values = {'scenario_file': scenario_file, 'max_sim_time': repr(float(args.max_sim_time)),
                   'controller': args.controller,
@@ -291,7 +302,7 @@ def build_graph(args, scenario_file):
     return graph, participants
 
 
-def make_run_folder(args, scenario_name):
+def make_run_folder(args: argparse.Namespace, scenario_name: str) -> str:
     """A folder of this run's own: never an existing one (unless --force)."""
     if args.out:
         out = os.path.abspath(args.out)
@@ -312,7 +323,7 @@ def make_run_folder(args, scenario_name):
     raise UsageError(f'no free run folder name under {base}')
 
 
-def atomic_write(path, data, mode='w'):
+def atomic_write(path: str, data: Union[str, bytes], mode: str = 'w') -> None:
     """Write a file completely or not at all (tmp file + rename)."""
     directory = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(prefix='.tmp-', dir=directory)
@@ -334,7 +345,8 @@ os.umask(_UMASK)
 # ----------------------------------------------------------------------------
 # The runner's node: recorder, oracle, goals and plan; a sync participant.
 # ----------------------------------------------------------------------------
-def make_runner_node(args, mission, order, speed):
+def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence[int],
+                     speed: float) -> Tuple[Node, Any]:
     import rclpy
     from nav_msgs.msg import Odometry
 
@@ -359,13 +371,13 @@ def make_runner_node(args, mission, order, speed):
     class OracleDiagnoser:
         """A perfect diagnoser from ground truth, for evaluating the rest of the graph."""
 
-        def __init__(self, node, sync, delay_s):
+        def __init__(self, node: Node, sync: SyncParticipant, delay_s: float) -> None:
             self.delay_s = delay_s
             self.sync = sync
             self.published = ()
             self.pub = node.create_publisher(Diagnosis, topics.DIAGNOSIS, topics.LATCHED_QOS)
 
-        def update(self, truth_msg):
+        def update(self, truth_msg: GroundTruth) -> None:
             t_s = time_to_seconds(truth_msg.header.stamp)
             known = tuple(sorted((f.fault_id, f.final_magnitude, f.onset_time_s)
                                  for f in truth_msg.active_faults
@@ -391,7 +403,7 @@ def make_runner_node(args, mission, order, speed):
 
         INPUTS = (topics.GROUND_TRUTH, topics.STD_ODOM_ESTIMATE, topics.MISSION_PROGRESS)
 
-        def __init__(self, node):
+        def __init__(self, node: Node) -> None:
             self.node = node
             self.rows = []
             self.row_gate = PeriodicGate(RECORD_PERIOD_S)
@@ -432,16 +444,16 @@ def make_runner_node(args, mission, order, speed):
             self.sync.publish(self.pub_plan, plan_to_msg(mission, order, speed, plan_id=1),
                               topics.PLAN)
 
-        def other_rover_seen(self):
+        def other_rover_seen(self) -> bool:
             """More than our one simulator publishing sensors or sync blocks."""
             return (node.count_publishers(topics.SENSORS) > 1
                     or node.count_publishers(topics.SYNC_BLOCK) > 1)
 
-        def matched(self):
+        def matched(self) -> bool:
             return all(sub.get_publisher_count() > 0 for sub in self.subs[:2])
 
         # -- streams ------------------------------------------------------------
-        def on_state(self, msg):
+        def on_state(self, msg: Odometry) -> None:
             q = msg.pose.pose.orientation
             # Keyed by the sensor stamp it answers: joined to truth rows by stamp.
             self.estimates[round(time_to_seconds(msg.header.stamp), 3)] = (
@@ -449,13 +461,13 @@ def make_runner_node(args, mission, order, speed):
                 2.0 * math.atan2(q.z, q.w))
             self.sync.received(topics.STD_ODOM_ESTIMATE)
 
-        def on_progress(self, msg):
+        def on_progress(self, msg: MissionProgress) -> None:
             self.progress = msg
             self.reached = list(zip((int(i) for i in msg.reached_ids),
                                     (float(t) for t in msg.reached_times_s)))
             self.sync.received(topics.MISSION_PROGRESS)
 
-        def on_truth(self, msg):
+        def on_truth(self, msg: GroundTruth) -> None:
             self.truth = msg
             if self.oracle is not None:
                 self.oracle.update(msg)
@@ -467,15 +479,15 @@ def make_runner_node(args, mission, order, speed):
                 self.rows.append(truth_row(msg, t_s))
             self.sync.received(topics.GROUND_TRUTH)
 
-        def on_sync_block(self, msg):
+        def on_sync_block(self, msg: SyncBlock) -> None:
             self.block_index = int(msg.index)
             self.block_end_s = time_to_seconds(msg.header.stamp)
 
-        def on_ack(self, msg):
+        def on_ack(self, msg: SyncAck) -> None:
             self.acks[msg.participant] = int(msg.index)
 
         # -- the sync point -----------------------------------------------------
-        def on_block(self, index, end_s):
+        def on_block(self, index: int, end_s: float) -> bool:
             """Every message of blocks <= index is in: decide whether the run ends."""
             progress = self.progress
             if progress is not None and progress.state == MissionProgress.STATE_COMPLETE:
@@ -487,7 +499,7 @@ def make_runner_node(args, mission, order, speed):
                 self.end_reason = f'max simulated time {args.max_sim_time:g} s reached'
             return not self.end_reason  # no ack once ended: the graph holds there
 
-        def samples(self):
+        def samples(self) -> np.ndarray:
             """The recorded rows with the controller's estimate of the same instant."""
             rows = np.array(self.rows)
             cols = [COLUMN['est_x_m'], COLUMN['est_y_m'], COLUMN['est_theta_rad']]
@@ -495,7 +507,7 @@ def make_runner_node(args, mission, order, speed):
                 row[cols] = self.estimates.get(round(row[COLUMN['t_s']], 3), (math.nan,) * 3)
             return rows
 
-        def waiting_for(self):
+        def waiting_for(self) -> str:
             """Who the graph waits for now (for a hang report)."""
             lacking = self.sync.gate.lacking()
             if self.sync.gate.pending_index is not None and lacking:
@@ -510,7 +522,7 @@ def make_runner_node(args, mission, order, speed):
                         f'(no ack of block {self.block_index})')
             return f'the simulator (every participant acknowledged block {self.block_index})'
 
-    def truth_row(msg, t_s):
+    def truth_row(msg: GroundTruth, t_s: float) -> np.ndarray:
         soc_a, soc_b = per_string_mean(msg.cell_soc)
         values = {
             't_s': t_s, 'x_m': msg.x_m, 'y_m': msg.y_m,
@@ -531,7 +543,7 @@ def make_runner_node(args, mission, order, speed):
     return node, Runner(node)
 
 
-def domain_is_busy(domain_id):
+def domain_is_busy(domain_id: int) -> bool:
     """True when another rover or simulator (a /k11/sensors or sync publisher) is on the
     domain. Looked for with a bare node before the runner's own exists, so nothing of
     this run reaches the other graph."""
@@ -559,7 +571,7 @@ def domain_is_busy(domain_id):
 
 
 # ----------------------------------------------------------------------------
-def main(argv=None):
+def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         scenario_file, scenario, mission_file, mission, speed = validate(args)
@@ -670,7 +682,7 @@ def main(argv=None):
                         end_reason, exit_code, wall_time_s, cpu)
 
 
-def process_cpu_s(pid):
+def process_cpu_s(pid: int) -> Optional[float]:
     """User + system CPU time of a running process, s (None when it is gone)."""
     try:
         with open(f'/proc/{pid}/stat', encoding='ascii') as handle:
@@ -680,12 +692,14 @@ def process_cpu_s(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def time_of(truth):
+def time_of(truth: GroundTruth) -> float:
     return truth.header.stamp.sec + truth.header.stamp.nanosec * 1e-9
 
 
-def save_results(args, out, scenario, mission, order, speed, runner, graph, participants,
-                 end_reason, exit_code, wall_time_s, cpu):
+def save_results(args: argparse.Namespace, out: str, scenario: Scenario, mission: Mission,
+                 order: Sequence[int], speed: float, runner: Any, graph: Graph,
+                 participants: List[str], end_reason: str, exit_code: int, wall_time_s: float,
+                 cpu: Dict[str, Optional[float]]) -> int:
     from k11_core.report import RunRecord, plot_run, summary_text
     info = {'command': sys.argv, 'exit_code': exit_code, 'end_reason': end_reason,
             'wall_time_s': round(wall_time_s, 3), 'ros_domain_id': args.domain_id,

@@ -5,15 +5,24 @@ generated classes check each field on assignment: fixed arrays (float64[4])
 take numpy arrays of that size, unbounded sequences (float64[]) an
 ``array.array('d')`` (``_f64_sequence``) or a list of floats.
 """
+from __future__ import annotations
+
 import array
 import math
-from typing import Iterable
+from typing import TYPE_CHECKING, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
 
 from k11_core.types import ARRAY_FIELDS, SCALAR_FIELDS, SensorReading
 from k11_msgs.msg import ActiveFault, EolEvent, GroundTruth, Sensors, WheelCommand
+
+if TYPE_CHECKING:
+    import numpy.typing as npt
+
+    from k11_core.faults import FaultInjection
+    from k11_core.rover import TruthState
+    from k11_msgs.msg import SensorsBatch
 
 
 def seconds_to_time(t_s: float) -> Time:
@@ -80,7 +89,7 @@ _TRUTH_SCALARS = ('x_m', 'y_m', 'theta_rad', 'v_m_s', 'omega_rad_s', 'bus_voltag
                   'bus_current_a', 'parasitic_current_a')
 
 
-def truth_to_msg(truth, injections=()) -> GroundTruth:
+def truth_to_msg(truth: TruthState, injections: Iterable[FaultInjection] = ()) -> GroundTruth:
     """k11_core.rover.TruthState -> GroundTruth.
 
     ``injections``: the simulator's FaultInjection list; those in force at
@@ -110,7 +119,7 @@ def truth_to_msg(truth, injections=()) -> GroundTruth:
 _BATCH_FIELDS = tuple(SCALAR_FIELDS) + tuple(ARRAY_FIELDS)
 
 
-def _f64_sequence(values) -> array.array:
+def _f64_sequence(values: npt.ArrayLike) -> array.array:
     """A float64[] field's value: array.array('d') copied from a numpy array in one
     memcpy (what the generated setter accepts with field checks, and would
     otherwise build element by element)."""
@@ -119,7 +128,9 @@ def _f64_sequence(values) -> array.array:
     return out
 
 
-def sensors_batch_msg(readings, commands=None, frame_id: str = 'base_link'):
+def sensors_batch_msg(readings: Sequence[SensorReading],
+                      commands: Optional[Sequence[npt.ArrayLike]] = None,
+                      frame_id: str = 'base_link') -> SensorsBatch:
     """k11_msgs/SensorsBatch of consecutive SensorReadings (see SensorsBatch.msg).
 
     ``commands``: the wheel command (4 rad/s) that answered each reading, or
@@ -150,7 +161,7 @@ def sensors_batch_msg(readings, commands=None, frame_id: str = 'base_link'):
     return msg
 
 
-def batch_msg_to_readings(msg):
+def batch_msg_to_readings(msg: SensorsBatch) -> Tuple[List[SensorReading], np.ndarray]:
     """SensorsBatch -> (list of SensorReading, n x 4 array of wheel commands).
 
     Raises ValueError naming the field when an array's length does not match

@@ -16,12 +16,18 @@ they agree on every case. It depends only on the fault catalogue
 Stacking on faults already held (``k11_core.faults.check_stacking``) is the
 server's business: it knows what it holds.
 """
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING, Callable
 
 from k11_core.faults import MAX_TIME_S, FaultInjection, parse_fault_id
 
+if TYPE_CHECKING:
+    from k11_msgs.srv import InjectFault
 
-def injection_from_request(request, now_s: float) -> FaultInjection:
+
+def injection_from_request(request: InjectFault.Request, now_s: float) -> FaultInjection:
     """The FaultInjection an InjectFault request asks for, at server time ``now_s``.
 
     Raises ValueError with the reason (one line) when the request is refused.
@@ -47,7 +53,7 @@ def describe(fault: FaultInjection) -> str:
             f't={fault.onset_time_s:.2f} s ({kind})')
 
 
-def clear_faults(fault_id: str, clear) -> tuple:
+def clear_faults(fault_id: str, clear: Callable[[str], int]) -> tuple:
     """(success, cleared_count, message) of a ClearFaults request, for every server.
 
     ``clear(fault_id) -> int`` removes what the server holds. An empty id clears

@@ -7,7 +7,10 @@ without a timeout busy-loops at ~100 % CPU and ignores SIGTERM. The events
 executor driven by ``spin_once(timeout_sec=...)`` delivers every callback at a
 third to half the CPU and idles at <1 %.
 """
+from __future__ import annotations
+
 import sys
+from typing import TYPE_CHECKING, Callable, List, Optional, Sequence, Type
 
 import rclpy
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
@@ -15,10 +18,15 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from .params import ParameterError, check_params_files, params_files
 
+if TYPE_CHECKING:
+    from rclpy.context import Context
+    from rclpy.executors import Executor
+    from rclpy.node import Node
+
 SPIN_TIMEOUT_S = 1.0
 
 
-def make_executor(context=None):
+def make_executor(context: Optional[Context] = None) -> Executor:
     """rclpy's EventsExecutor where this rclpy has it, else the single-threaded one."""
     try:
         from rclpy.experimental import EventsExecutor
@@ -27,7 +35,8 @@ def make_executor(context=None):
     return EventsExecutor(context=context)
 
 
-def spin_until_shutdown(executor, context=None, done=None):
+def spin_until_shutdown(executor: Executor, context: Optional[Context] = None,
+                        done: Optional[Callable[[], bool]] = None) -> None:
     """spin_once with a timeout until shutdown (or ``done()``): never ``spin()``."""
     ok = (lambda: rclpy.ok(context=context)) if context is not None else rclpy.ok
     while ok() and not (done is not None and done()):
@@ -42,18 +51,20 @@ def spin_until_shutdown(executor, context=None, done=None):
             break
 
 
-def quiet_publisher():
+def quiet_publisher() -> PublisherEventCallbacks:
     """Event callbacks for a busy publisher: none (the defaults add one waitable each)."""
     return PublisherEventCallbacks(use_default_callbacks=False)
 
 
-def quiet_subscription():
+def quiet_subscription() -> SubscriptionEventCallbacks:
     """Event callbacks for a busy subscription: none."""
     return SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
-def run_nodes(node_factories, logger_name: str, args=None, on_start=None,
-              on_stop=None) -> int:
+def run_nodes(node_factories: Sequence[Callable[..., Node]], logger_name: str,
+              args: Optional[List[str]] = None,
+              on_start: Optional[Callable[[List[Node]], Optional[int]]] = None,
+              on_stop: Optional[Callable[[List[Node], str], None]] = None) -> int:
     """Init, construct every node (factories called in order, each may take the
     nodes built before it), spin them on one events executor until Ctrl-C
     (KeyboardInterrupt) or SIGTERM (ExternalShutdownException), clean up.
@@ -105,6 +116,6 @@ def run_nodes(node_factories, logger_name: str, args=None, on_start=None,
     return code
 
 
-def run_node(node_class, logger_name: str, args=None) -> int:
+def run_node(node_class: Type[Node], logger_name: str, args: Optional[List[str]] = None) -> int:
     """run_nodes for a single node class."""
     return run_nodes([node_class], logger_name, args)

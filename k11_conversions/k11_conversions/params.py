@@ -15,11 +15,16 @@ entry for one of them (``--params-file sim.yaml --params-file lc.yaml`` is
 fine). ``node_main.run_nodes`` checks it once every node of the process exists
 (``check_params_files``).
 """
+from __future__ import annotations
+
 import re
 from dataclasses import dataclass
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
 # Parameters every rclpy node has on its own.
 _BUILTIN = {'use_sim_time', 'start_type_description_service'}
@@ -78,7 +83,7 @@ def params_file_nodes(data: Any) -> List[str]:
     ``ros__parameters`` (``ns: {node: {ros__parameters: ...}}`` -> ``/ns/node``)."""
     found: List[str] = []
 
-    def walk(mapping, prefix):
+    def walk(mapping: Dict[Any, Any], prefix: str) -> None:
         for key, value in mapping.items():
             if key == 'ros__parameters':
                 found.append(prefix or '/')
@@ -128,7 +133,7 @@ def check_params_files(node_fqns: Sequence[str], files: Sequence[str]) -> None:
                              'above ros__parameters')
 
 
-def declare_parameters(node, table: Sequence[Param]) -> Dict[str, Any]:
+def declare_parameters(node: Node, table: Sequence[Param]) -> Dict[str, Any]:
     """Declare every parameter of ``table`` on ``node``; return name -> value."""
     known = {p.name for p in table} | _BUILTIN
     # rclpy keeps the --ros-args / params-file overrides in _parameter_overrides;

@@ -14,12 +14,17 @@
 The predicted objectives a plan message carries are NaN unless given
 (``predicted_reward`` defaults to the sum of the planned rewards).
 """
+from __future__ import annotations
+
 import math
 import numbers
-from typing import List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, List, Optional, Sequence, Tuple, Union
 
 from k11_core.lc import PlanWaypoint, plan_from_mission
 from k11_msgs.msg import Waypoint, WaypointList
+
+if TYPE_CHECKING:
+    from k11_core.mission import Mission
 
 RUNNER_PLANNER = 'mission_runner/shortest_tour'
 GOALS_PLANNER = 'mission_file'
@@ -29,11 +34,11 @@ _PREDICTED = ('predicted_reward', 'predicted_energy_j', 'predicted_duration_s',
 _UINT32_MAX = 2 ** 32 - 1
 
 
-def _waypoint(wid, x_m, y_m, reward) -> Waypoint:
+def _waypoint(wid: int, x_m: float, y_m: float, reward: float) -> Waypoint:
     return Waypoint(id=int(wid), x_m=float(x_m), y_m=float(y_m), reward=float(reward))
 
 
-def _check_plan_id(plan_id) -> int:
+def _check_plan_id(plan_id: Any) -> int:
     if isinstance(plan_id, bool) or not isinstance(plan_id, numbers.Integral) \
             or not 0 <= plan_id <= _UINT32_MAX:
         raise ValueError(f'plan_id must be an integer in [0, {_UINT32_MAX}], got {plan_id!r}')
@@ -62,15 +67,15 @@ def plan_waypoints_to_msg(plan: Sequence[PlanWaypoint], plan_id: int,
     return msg
 
 
-def plan_to_msg(mission, order: Sequence[int], speed, plan_id: int,
-                planner: str = RUNNER_PLANNER) -> WaypointList:
+def plan_to_msg(mission: Mission, order: Sequence[int], speed: Union[float, Sequence[float]],
+                plan_id: int, planner: str = RUNNER_PLANNER) -> WaypointList:
     """The plan visiting the mission's waypoints ``order`` (ids) at ``speed`` m/s (one
     value, or one per leg): the runner's ``plan_message(mission, order, speed, plan_id)``."""
     return plan_waypoints_to_msg(plan_from_mission(mission, list(order), speed), plan_id,
                                  planner)
 
 
-def goals_to_msg(mission, planner: str = GOALS_PLANNER) -> WaypointList:
+def goals_to_msg(mission: Mission, planner: str = GOALS_PLANNER) -> WaypointList:
     """The mission's goals, unordered, plan_id 0, no leg speeds, predictions NaN."""
     msg = WaypointList(ordered=False, plan_id=0, planner=str(planner))
     msg.header.frame_id = FRAME_ID

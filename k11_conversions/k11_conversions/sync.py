@@ -6,8 +6,10 @@ block handler, and answers with a SyncAck. A third-party node in another
 language implements the same few rules (k11_msgs/SyncBlock.msg, SyncAck.msg,
 and the topic map).
 """
+from __future__ import annotations
+
 import time
-from typing import Callable, Iterable, Optional
+from typing import TYPE_CHECKING, Any, Callable, Iterable, List, Mapping, Optional, Tuple
 
 from rclpy.clock import Clock, ClockType
 
@@ -18,11 +20,15 @@ from . import topics
 from .convert import seconds_to_time, time_to_seconds
 from .node_main import quiet_publisher, quiet_subscription
 
+if TYPE_CHECKING:
+    from rclpy.node import Node
+    from rclpy.publisher import Publisher
+
 RETRY_PERIOD_S = 0.02
 """Wall time between re-checks of a pending block's readiness (matching, counts)."""
 
 
-def counts_fields(counts):
+def counts_fields(counts: Mapping[str, int]) -> Tuple[List[str], List[int]]:
     """(topics, counts) lists for a SyncBlock / SyncAck, in a stable order."""
     names = sorted(counts)
     return names, [int(counts[t]) for t in names]
@@ -41,9 +47,9 @@ class SyncParticipant:
     pending block that still lacks messages is logged, naming the topics.
     """
 
-    def __init__(self, node, name: str, input_topics: Iterable[str],
+    def __init__(self, node: Node, name: str, input_topics: Iterable[str],
                  on_block: Callable[[int, float], Optional[bool]],
-                 ready: Callable[[], bool] = lambda: True, warn_after_s: float = 10.0):
+                 ready: Callable[[], bool] = lambda: True, warn_after_s: float = 10.0) -> None:
         self.node = node
         self.name = name
         self.input_topics = tuple(input_topics)
@@ -69,7 +75,7 @@ class SyncParticipant:
         if self.gate.pending_index is not None:
             self._try()
 
-    def publish(self, publisher, msg, topic: Optional[str] = None) -> None:
+    def publish(self, publisher: Publisher, msg: Any, topic: Optional[str] = None) -> None:
         publisher.publish(msg)
         self.counter.add(topic or publisher.topic_name)
 

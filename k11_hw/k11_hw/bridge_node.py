@@ -17,10 +17,13 @@ no ``ros2 lifecycle`` CLI on every machine). On SIGINT or SIGTERM (and any other
 exit of main()) it sends zero set-points to all four controllers, gives the
 interface a moment to put them on the wire, and only then closes the bus.
 """
+from __future__ import annotations
+
 import dataclasses
 import signal
 import sys
 import time
+from typing import Any, List, Optional
 
 import rclpy
 import rclpy.logging
@@ -111,7 +114,7 @@ STOP_DRAIN_S = 0.05
 
 class BridgeNode(LifecycleNode):
 
-    def __init__(self, **kwargs):
+    def __init__(self, **kwargs: Any) -> None:
         # kwargs go to rclpy's Node (context, parameter_overrides: in-process tests)
         super().__init__('k11_hw_bridge', **kwargs)
         self._cfg = declare_parameters(self, PARAMETERS)
@@ -256,7 +259,8 @@ class BridgeNode(LifecycleNode):
                                       throttle_duration_sec=1.0)
 
     # ------------------------------------------------------------ services
-    def _on_inject_fault(self, request, response):
+    def _on_inject_fault(self, request: InjectFault.Request,
+                         response: InjectFault.Response) -> InjectFault.Response:
         """The request as k11_conversions.fault_service reads it, as the simulator
         does (a past or NaN onset means now), then the bridge's own checks (what
         its hardware can inject, stacking on what it holds)."""
@@ -272,7 +276,8 @@ class BridgeNode(LifecycleNode):
         self.get_logger().warning(f'inject_fault: {response.message}')
         return response
 
-    def _on_clear_faults(self, request, response):
+    def _on_clear_faults(self, request: ClearFaults.Request,
+                         response: ClearFaults.Response) -> ClearFaults.Response:
         response.success, response.cleared_count, response.message = clear_faults(
             request.fault_id, self.core.clear_faults)
         # (rclpy refuses one call site logging at two severities: two calls.)
@@ -316,7 +321,7 @@ def _stop_and_close(node: BridgeNode, why: str) -> None:
         print(f'k11_hw bridge_node: {text}', file=sys.stderr)
 
 
-def _autostart(nodes) -> int:
+def _autostart(nodes: List[BridgeNode]) -> int:
     """configure + activate when ``autostart``; 1 when configure failed (reason logged)."""
     node = nodes[0]
     if node._cfg['autostart']:
@@ -327,13 +332,13 @@ def _autostart(nodes) -> int:
     return 0
 
 
-def _stop(nodes, why: str) -> None:
+def _stop(nodes: List[BridgeNode], why: str) -> None:
     node = nodes[0]
     if node.core is not None:
         _stop_and_close(node, why)
 
 
-def main(args=None) -> int:
+def main(args: Optional[List[str]] = None) -> int:
     # The shared main() idiom (events executor, exit 2 naming a bad parameter),
     # with the bridge's own start (lifecycle autostart) and stop (zero set-points
     # on the bus before it closes, on SIGINT and SIGTERM alike).

@@ -14,7 +14,10 @@ sample directly (``on_reading``) and returns the command, as rclcpp's
 intra-process delivery would; it then does not subscribe /k11/sensors, and
 publishes its streams only while someone subscribes to them.
 """
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING, Any, List, Optional
 
 import numpy as np
 from nav_msgs.msg import Odometry
@@ -48,6 +51,13 @@ from k11_msgs.msg import (
     WaypointList,
     WheelCommand,
 )
+
+if TYPE_CHECKING:
+    from rclpy.publisher import Publisher
+
+    from k11_core.lc import LcStatus
+    from k11_core.sync import PublicationCounter
+    from k11_core.types import SensorReading
 
 PARAMETERS = (
     Param('controller', 'auto', "Control law: 'auto' = friction_robust (eqs. 52-57) while "
@@ -84,7 +94,8 @@ class LcNode(Node):
 
     INPUT_TOPICS = (topics.PLAN, topics.DIAGNOSIS)
 
-    def __init__(self, in_process: bool = False, counter=None):
+    def __init__(self, in_process: bool = False,
+                 counter: Optional[PublicationCounter] = None) -> None:
         super().__init__('k11_lc')
         cfg = declare_parameters(self, PARAMETERS)
         self._cfg = cfg
@@ -144,7 +155,7 @@ class LcNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     # -- inputs ---------------------------------------------------------------
-    def _on_sensors(self, msg: Sensors):
+    def _on_sensors(self, msg: Sensors) -> None:
         try:
             reading = msg_to_sensors(msg)
         except ValueError as exc:
@@ -156,7 +167,7 @@ class LcNode(Node):
         command, status = self.lc.step(reading, max(self._now_s(), reading.stamp_s))
         self._publish(command, status, reading.stamp_s)
 
-    def on_reading(self, reading) -> np.ndarray:
+    def on_reading(self, reading: SensorReading) -> np.ndarray:
         """One sensor sample handed over in process; returns the wheel command (rad/s).
 
         Time is the sample's stamp: in process the simulator is the clock.
@@ -170,7 +181,7 @@ class LcNode(Node):
         for pub in self._wanted:
             self._wanted[pub] = pub.get_subscription_count() > 0
 
-    def publisher_of(self, topic: str):
+    def publisher_of(self, topic: str) -> Optional[Publisher]:
         """This node's publisher of ``topic``, or None."""
         for pub in (*self._wanted, self._pub_progress):
             if pub.topic_name == topic:
@@ -182,18 +193,18 @@ class LcNode(Node):
         if self.input_listener is not None:
             self.input_listener()
 
-    def _send(self, publisher, msg) -> None:
+    def _send(self, publisher: Publisher, msg: Any) -> None:
         publisher.publish(msg)
         if self._counter is not None:
             self._counter.add(publisher.topic_name)
 
-    def _on_plan(self, msg: WaypointList):
+    def _on_plan(self, msg: WaypointList) -> None:
         try:
             self._apply_plan(msg)
         finally:
             self._count_input(topics.PLAN)
 
-    def _on_diagnosis(self, msg: Diagnosis):
+    def _on_diagnosis(self, msg: Diagnosis) -> None:
         try:
             self._apply_diagnosis(msg)
         finally:
@@ -202,7 +213,7 @@ class LcNode(Node):
     def _current_plan(self) -> str:
         return 'no plan yet' if self.lc.plan_id is None else f'plan {self.lc.plan_id}'
 
-    def _apply_plan(self, msg: WaypointList):
+    def _apply_plan(self, msg: WaypointList) -> None:
         plan, error = msg_to_plan(msg)
         if plan is None:
             self.get_logger().error(f'plan {msg.plan_id} rejected: {error}; keeping '
@@ -218,7 +229,7 @@ class LcNode(Node):
             self.get_logger().info(f"plan {msg.plan_id} from '{msg.planner}': "
                                    f"{[w.id for w in plan]}")
 
-    def _apply_diagnosis(self, msg: Diagnosis):
+    def _apply_diagnosis(self, msg: Diagnosis) -> None:
         name = msg.diagnoser
         # The book checks the number of candidates before reading any of them.
         update = self.book.update(name, msg.status, msg.candidates,
@@ -237,7 +248,7 @@ class LcNode(Node):
         if update.changed:
             self._apply_book()
 
-    def _apply_book(self):
+    def _apply_book(self) -> None:
         """Hand the book's combined result to the controller, logging what changed."""
         log = self.get_logger()
         multipliers = self.book.friction_multipliers()
@@ -268,7 +279,7 @@ class LcNode(Node):
                 log.info(f'sensor channels {restored} restored to the pose estimate; '
                          f'excluded now: {sorted(channels)}')
 
-    def _on_stale_timer(self):
+    def _on_stale_timer(self) -> None:
         now = self._now_s()
         command, status = self.lc.check_stale(now)
         if status is not None and self._last_status is not None \
@@ -277,7 +288,7 @@ class LcNode(Node):
             self._publish(command, status, now)
 
     # -- outputs --------------------------------------------------------------
-    def _publish(self, command: np.ndarray, status, stamp_s: float):
+    def _publish(self, command: np.ndarray, status: LcStatus, stamp_s: float) -> None:
         wanted = self._wanted
         if wanted[self._pub_cmd]:
             self._send(self._pub_cmd, wheel_command_msg(command, stamp_s,
@@ -303,7 +314,7 @@ class LcNode(Node):
             self._publish_progress(status, stamp_s)
         self._last_status = status
 
-    def _publish_progress(self, status, stamp_s: float):
+    def _publish_progress(self, status: LcStatus, stamp_s: float) -> None:
         progress = status.progress
         msg = MissionProgress()
         msg.header.stamp = seconds_to_time(stamp_s)
@@ -326,7 +337,7 @@ class LcNode(Node):
                                    f'{event.t_s:.1f} s (reward {event.reward:g})')
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> None:
     run_node(LcNode, 'k11_lc', args)
 
 

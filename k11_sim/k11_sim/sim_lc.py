@@ -15,6 +15,10 @@ would reach both nodes and be refused by the one that lacks it).
 Each node stays its own executable (``sim_node``, ``lc_node``) for the rover
 and for runs across processes.
 """
+from __future__ import annotations
+
+from typing import List, Optional
+
 from k11_conversions.node_main import run_nodes
 from k11_core.sync import PublicationCounter
 from k11_lc.lc_node import LcNode
@@ -22,7 +26,7 @@ from k11_lc.lc_node import LcNode
 from .sim_node import SimNode
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> None:
     counter = PublicationCounter()
     run_nodes([lambda: LcNode(in_process=True, counter=counter),
                lambda lc: SimNode(controller=lc, counter=counter)], 'k11_sim', args)

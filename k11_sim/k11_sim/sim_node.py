@@ -24,8 +24,11 @@ In every mode a command passes the shared command safety of the real rover
 held only for ``command_timeout_s`` of simulated time (the motor controllers'
 CAN timeout); then the wheels are commanded to zero, logged.
 """
+from __future__ import annotations
+
 import math
 import time
+from typing import TYPE_CHECKING, Any, List, Optional, Tuple
 
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -54,6 +57,15 @@ from k11_core.timing import PeriodicGate
 from k11_core.types import per_string_mean
 from k11_msgs.msg import GroundTruth, Sensors, SensorsBatch, SyncAck, SyncBlock, WheelCommand
 from k11_msgs.srv import ClearFaults, InjectFault
+
+if TYPE_CHECKING:
+    import numpy.typing as npt
+    from rclpy.publisher import Publisher
+
+    from k11_core.rover import TruthState
+    from k11_core.sync import PublicationCounter
+    from k11_core.types import SensorReading
+    from k11_lc.lc_node import LcNode
 
 TIME_MODES = ('blocks', 'lockstep', 'realtime', 'scaled')
 
@@ -98,7 +110,7 @@ PARAMETERS = (
 )
 
 
-def parse_participants(text: str):
+def parse_participants(text: str) -> Tuple[str, ...]:
     """'a, b' -> ('a', 'b'); ParameterError on an empty or repeated name."""
     names = tuple(n.strip() for n in text.split(',')) if text.strip() else ()
     if any(not n for n in names) or len(set(names)) != len(names):
@@ -112,7 +124,8 @@ class SimNode(Node):
     ``refresh_outputs()``, ``received`` (topic -> count), ``INPUT_TOPICS`` and
     ``input_listener`` — the k11_lc node when both run in one process."""
 
-    def __init__(self, controller=None, counter=None):
+    def __init__(self, controller: Optional[LcNode] = None,
+                 counter: Optional[PublicationCounter] = None) -> None:
         super().__init__('k11_sim')
         cfg = declare_parameters(self, PARAMETERS)
         self._cfg = cfg
@@ -246,13 +259,13 @@ class SimNode(Node):
             + (f', sync participants {list(participants)}' if mode == 'blocks' else ''))
 
     # -- inputs ---------------------------------------------------------------
-    def _on_wheel_command(self, msg: WheelCommand):
+    def _on_wheel_command(self, msg: WheelCommand) -> None:
         self._take_command(msg.wheel_speed_rad_s, msg.source)
         stamp_s = time_to_seconds(msg.header.stamp)
         if self._cfg['time_mode'] == 'lockstep' and stamp_s >= self.sim.t_s - 1e-9:
             self._advance()
 
-    def _take_command(self, speeds, source: str):
+    def _take_command(self, speeds: npt.ArrayLike, source: str) -> None:
         decision = self._safety.command(speeds, self.sim.t_s)
         if decision.reason:
             # Each kind of bad command is logged, a repeated one at most every 2 s.
@@ -265,7 +278,8 @@ class SimNode(Node):
             self._watchdog_logged = False
             self.get_logger().info(f'wheel commands again at t={self.sim.t_s:.2f} s')
 
-    def _on_inject_fault(self, request, response):
+    def _on_inject_fault(self, request: InjectFault.Request,
+                         response: InjectFault.Response) -> InjectFault.Response:
         """The request as k11_conversions.fault_service reads it (a past or NaN onset
         means now; beyond MAX_TIME_S refused), then the simulator's own checks
         (stacking on the faults it holds). Ids are monotonic, never reused."""
@@ -284,7 +298,8 @@ class SimNode(Node):
         self.get_logger().info(f'inject_fault: {response.message}')
         return response
 
-    def _on_clear_faults(self, request, response):
+    def _on_clear_faults(self, request: ClearFaults.Request,
+                         response: ClearFaults.Response) -> ClearFaults.Response:
         response.success, response.cleared_count, response.message = clear_faults(
             request.fault_id, self.sim.clear_faults)
         # (rclpy refuses one call site logging at two severities: two calls.)
@@ -295,7 +310,7 @@ class SimNode(Node):
         return response
 
     # -- sync blocks ----------------------------------------------------------
-    def _on_ack(self, msg: SyncAck):
+    def _on_ack(self, msg: SyncAck) -> None:
         self._coordinator.record_ack(msg.participant, int(msg.index),
                                      dict(zip(msg.topics, (int(n) for n in msg.published_counts))),
                                      msg.input_topics)
@@ -320,7 +335,7 @@ class SimNode(Node):
                     return False
         return True
 
-    def _publisher_of(self, topic):
+    def _publisher_of(self, topic: str) -> Optional[Publisher]:
         for pub in (self._pub_sensors, self._pub_batch, self._pub_truth, self._pub_clock,
                     self._pub_block, *self._mirror_pubs):
             if pub is not None and pub.topic_name == topic:
@@ -329,7 +344,7 @@ class SimNode(Node):
             return self._controller.publisher_of(topic)
         return None
 
-    def _maybe_run_block(self):
+    def _maybe_run_block(self) -> None:
         if self._cfg['time_mode'] != 'blocks' or self._finished:
             return
         if not self._inputs_complete():
@@ -348,13 +363,13 @@ class SimNode(Node):
         return (f'sync block {self._block} (t={self.sim.t_s:.2f} s): waited {waited_s:.1f} s '
                 f'for {what}')
 
-    def _refresh_wanted(self, force=False):
+    def _refresh_wanted(self, force: bool = False) -> None:
         for pub in (self._pub_sensors, self._pub_batch, self._pub_truth, *self._mirror_pubs):
             self._wanted[pub] = force or pub.get_subscription_count() > 0
         if self._controller is not None:
             self._controller.refresh_outputs()
 
-    def _run_block(self):
+    def _run_block(self) -> None:
         """Simulate one block of samples, publish them, then the SyncBlock."""
         end_s = block_end_s(self._block + 1, self._cfg['block_period_s'])
         self._refresh_wanted()
@@ -363,7 +378,7 @@ class SimNode(Node):
         self._block += 1
         self._publish_block()
 
-    def _publish_block(self):
+    def _publish_block(self) -> None:
         if self._block_readings:
             self._send_batch()
         t_s = self.sim.t_s
@@ -376,23 +391,23 @@ class SimNode(Node):
         msg.topics, msg.published_counts = counts_fields(self._coordinator.totals())
         self._pub_block.publish(msg)
 
-    def _send_batch(self):
+    def _send_batch(self) -> None:
         if self._wanted.get(self._pub_batch):
             self._send(self._pub_batch, sensors_batch_msg(self._block_readings,
                                                           self._block_commands))
         self._block_readings = []
         self._block_commands = []
 
-    def _send(self, pub, msg):
+    def _send(self, pub: Publisher, msg: Any) -> None:
         pub.publish(msg)
         self._counter.add(pub.topic_name)
 
     # -- stepping -------------------------------------------------------------
-    def _on_lockstep_timer(self):
+    def _on_lockstep_timer(self) -> None:
         if time.monotonic() - self._last_publish_wall >= self._cfg['lockstep_timeout_s']:
             self._advance()
 
-    def _advance(self):
+    def _advance(self) -> None:
         """One sample: read the sensors of time t, get the command, step to t + dt."""
         if self._finished:
             return
@@ -422,14 +437,14 @@ class SimNode(Node):
             self._finished = True
             self.get_logger().info(f'duration {self._duration_s:g} s reached; holding')
 
-    def _report_events(self):
+    def _report_events(self) -> None:
         events = self.sim.eol_events
         for event in events[self._eol_reported:]:
             self.get_logger().warning(f'EOL event {event.name} at t={event.t_s:.2f} s: '
                                       f'{event.detail}')
         self._eol_reported = len(events)
 
-    def _publish_sample(self, t_s: float):
+    def _publish_sample(self, t_s: float) -> SensorReading:
         """Publish the sample of time t_s (sensors, and truth and mirrors when due)."""
         wanted = self._wanted
         reading = self.sim.sensors()
@@ -444,7 +459,7 @@ class SimNode(Node):
             self._publish_mirrors(reading, truth if truth is not None else self.sim.truth())
         return reading
 
-    def _publish_outputs(self):
+    def _publish_outputs(self) -> None:
         """Outside blocks mode: the sample of the current time, and /clock."""
         t_s = self.sim.t_s
         if self._pub_clock is not None and self._clock_gate.due(t_s):
@@ -452,7 +467,7 @@ class SimNode(Node):
         self._last_reading = self._publish_sample(t_s)
         self._last_publish_wall = time.monotonic()
 
-    def _publish_mirrors(self, reading, truth):
+    def _publish_mirrors(self, reading: SensorReading, truth: TruthState) -> None:
         mirrors = sensor_mirrors(
             reading, self._rover.encoder_counts_per_rev, self._rover.cell_cmax_c / 3600.0,
             string_current_a=truth.string_current_a,
@@ -467,7 +482,7 @@ class SimNode(Node):
                                                 truth.v_m_s, truth.omega_rad_s))
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> None:
     run_node(SimNode, 'k11_sim', args)
 
 
