@@ -19,7 +19,7 @@ server's business: it knows what it holds.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from k11_core.faults import MAX_TIME_S, FaultInjection, parse_fault_id
 
@@ -69,3 +69,17 @@ def clear_faults(fault_id: str, clear: Callable[[str], int]) -> tuple:
     if fault_id and count == 0:
         return False, 0, f"no injected fault '{fault_id}' to clear"
     return True, count, f'cleared {count} fault(s)'
+
+
+def answer_clear_faults(request: Any, response: Any, clear: Callable[[str], int],
+                        logger: Any) -> Any:
+    """Fill a ClearFaults response (``clear_faults``) and log it: info when it
+    succeeded, warning when refused. The whole service handler of a server."""
+    response.success, response.cleared_count, response.message = clear_faults(
+        request.fault_id, clear)
+    # (rclpy refuses one call site logging at two severities: two calls.)
+    if response.success:
+        logger.info(f'clear_faults: {response.message}')
+    else:
+        logger.warning(f'clear_faults: {response.message}')
+    return response

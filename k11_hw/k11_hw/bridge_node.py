@@ -34,7 +34,7 @@ from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSat
 
 from k11_conversions import topics
 from k11_conversions.convert import seconds_to_time, sensors_to_msg
-from k11_conversions.fault_service import clear_faults, injection_from_request
+from k11_conversions.fault_service import answer_clear_faults, injection_from_request
 from k11_conversions.fault_service import describe as describe_injection
 from k11_conversions.mirrors import sensor_mirrors
 from k11_conversions.node_main import run_nodes
@@ -278,14 +278,7 @@ class BridgeNode(LifecycleNode):
 
     def _on_clear_faults(self, request: ClearFaults.Request,
                          response: ClearFaults.Response) -> ClearFaults.Response:
-        response.success, response.cleared_count, response.message = clear_faults(
-            request.fault_id, self.core.clear_faults)
-        # (rclpy refuses one call site logging at two severities: two calls.)
-        if response.success:
-            self.get_logger().info(f'clear_faults: {response.message}')
-        else:
-            self.get_logger().warning(f'clear_faults: {response.message}')
-        return response
+        return answer_clear_faults(request, response, self.core.clear_faults, self.get_logger())
 
 
 def _stop_and_close(node: BridgeNode, why: str) -> None:

@@ -44,7 +44,7 @@ from k11_conversions.convert import (
     time_to_seconds,
     truth_to_msg,
 )
-from k11_conversions.fault_service import clear_faults, injection_from_request
+from k11_conversions.fault_service import answer_clear_faults, injection_from_request
 from k11_conversions.fault_service import describe as describe_injection
 from k11_conversions.mirrors import odometry_msg, sensor_mirrors
 from k11_conversions.node_main import quiet_publisher, quiet_subscription, run_node
@@ -300,14 +300,7 @@ class SimNode(Node):
 
     def _on_clear_faults(self, request: ClearFaults.Request,
                          response: ClearFaults.Response) -> ClearFaults.Response:
-        response.success, response.cleared_count, response.message = clear_faults(
-            request.fault_id, self.sim.clear_faults)
-        # (rclpy refuses one call site logging at two severities: two calls.)
-        if response.success:
-            self.get_logger().info(f'clear_faults: {response.message}')
-        else:
-            self.get_logger().warning(f'clear_faults: {response.message}')
-        return response
+        return answer_clear_faults(request, response, self.sim.clear_faults, self.get_logger())
 
     # -- sync blocks ----------------------------------------------------------
     def _on_ack(self, msg: SyncAck) -> None:
