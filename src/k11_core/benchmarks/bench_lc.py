@@ -10,8 +10,8 @@ Then the closed-loop figure: N (default 4000) readings of the reference mission
 recorded from the simulator with the LC driving, replayed through
 LocomotionController.step with the compiled estimator and, in the same process and
 interleaved, with the estimator as it was before (filterpy ExtendedKalmanFilter and
-numpy per reading, recreated below as ``FilterpyPoseEstimator``). Prints median and
-mean microseconds per step of both and their ratio.
+numpy per reading: ``FilterpyPoseEstimator`` of ``k11_core.lc.filterpy_reference``).
+Prints median and mean microseconds per step of both and their ratio.
 
 --mission drives the reference mission (all 10 waypoints, shortest order, 0.5 m/s)
 closed loop on the physics simulator (optionally only the first SECONDS of it)
@@ -28,20 +28,18 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'
 
 from filterpy.kalman import ExtendedKalmanFilter  # noqa: E402
 
-from k11_core.faults import WHEELS  # noqa: E402
 from k11_core.lc import (  # noqa: E402
     EstimatorNoise,
     LocomotionController,
     PlanWaypoint,
-    PoseEstimate,
     PoseEstimator,
     SensorGeometry,
     differential_speed_command,
     friction_coefficients,
-    gps_to_local,
     local_to_gps,
     proportional_command,
 )
+from k11_core.lc.filterpy_reference import FilterpyPoseEstimator  # noqa: E402
 from k11_core.types import SensorReading  # noqa: E402
 
 GEO = SensorGeometry(0.15, 37.41, -122.06, 6_371_000.0, math.radians(13.5))
@@ -77,182 +75,6 @@ def report(name, ms):
     print(f'{name:44s} median {np.median(ms):7.4f} ms  p95 {np.percentile(ms, 95):7.4f} ms  '
           f'max {np.max(ms):7.3f} ms')
     return float(np.median(ms))
-
-
-# ------------------------------------------------------------------------------------
-# The estimator before the compiled kernels, for the ratio (the same code is the
-# reference of test_lc_estimator_equivalence.py, which checks the two agree to 1e-9).
-_X, _Y, _TH, _V, _W = range(5)
-_LEFT = [WHEELS.index('FL'), WHEELS.index('BL')]
-_RIGHT = [WHEELS.index('FR'), WHEELS.index('BR')]
-
-
-def _np_wrap(angle_rad):
-    return (np.asarray(angle_rad) + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def _np_odometry_speed(wheel_speed_rad_s, wheel_radius_m):
-    w = np.asarray(wheel_speed_rad_s, dtype=float)
-    sides = []
-    for idx in (_LEFT, _RIGHT):
-        vals = w[idx]
-        vals = vals[np.isfinite(vals)]
-        if vals.size == 0:
-            return math.nan
-        sides.append(float(vals.mean()))
-    return wheel_radius_m * 0.5 * (sides[0] + sides[1])
-
-
-class _FilterpyEkf(ExtendedKalmanFilter):
-    def __init__(self):
-        super().__init__(dim_x=5, dim_z=5)
-        self.dt_s = 0.0
-
-    def predict_x(self, u=0):
-        x = self.x
-        th, v = x[_TH], x[_V]
-        dt = self.dt_s
-        th_mid = th + 0.5 * x[_W] * dt
-        self.x = np.array([x[_X] + v * math.cos(th_mid) * dt, x[_Y] + v * math.sin(th_mid) * dt,
-                           float(_np_wrap(th + x[_W] * dt)), v, x[_W]])
-
-
-class FilterpyPoseEstimator:
-    """PoseEstimator's interface (as LocomotionController uses it) on filterpy, as before."""
-
-    def __init__(self, x0, P0, noise, geometry, t0_s=None, innovation_gate_sigma=5.0):
-        self.innovation_gate_sigma = innovation_gate_sigma
-        self.excluded = frozenset()
-        self.noise, self.geometry = noise, geometry
-        self._r_std = noise.measurement_std()
-        self.ekf = _FilterpyEkf()
-        x0 = np.array(x0, dtype=float)
-        x0[_TH] = float(_np_wrap(x0[_TH]))
-        self.ekf.x, self.ekf.P = x0, np.array(P0, dtype=float)
-        self.t_s = t0_s
-        self.used, self.rejected = (), ()
-        self.last_gps = None
-
-    @classmethod
-    def from_first_reading(cls, reading, noise, geometry):
-        new = PoseEstimator.from_first_reading(reading, noise, geometry)
-        e = new.estimate()
-        est = cls([e.x_m, e.y_m, e.theta_rad, e.v_m_s, e.omega_rad_s], e.covariance, noise,
-                  geometry, new.t_s)
-        est.last_gps = (reading.gps_latitude_deg, reading.gps_longitude_deg)
-        return est
-
-    def set_excluded_channels(self, channels):
-        self.excluded = frozenset(channels)
-
-    def estimate(self):
-        x = self.ekf.x
-        return PoseEstimate(math.nan if self.t_s is None else float(self.t_s),
-                            float(x[_X]), float(x[_Y]), float(x[_TH]), float(x[_V]),
-                            float(x[_W]), self.ekf.P.copy(), self.used, self.rejected)
-
-    def predict(self, t_s):
-        if not math.isfinite(t_s):
-            return
-        if self.t_s is None:
-            self.t_s = t_s
-            return
-        dt = t_s - self.t_s
-        if dt <= 0.0:
-            return
-        ekf = self.ekf
-        th, v = ekf.x[_TH], ekf.x[_V]
-        th_mid = th + 0.5 * ekf.x[_W] * dt
-        c, s = math.cos(th_mid), math.sin(th_mid)
-        F = np.eye(5)
-        F[_X, _TH], F[_Y, _TH] = -v * s * dt, v * c * dt
-        F[_X, _V], F[_Y, _V] = c * dt, s * dt
-        F[_X, _W], F[_Y, _W] = -0.5 * v * s * dt * dt, 0.5 * v * c * dt * dt
-        F[_TH, _W] = dt
-        ekf.F = F
-        ekf.Q = self.noise.process_covariance(dt)
-        ekf.dt_s = dt
-        x_prior, P_prior = ekf.x.copy(), ekf.P.copy()
-        ekf.predict()
-        if not (np.all(np.isfinite(ekf.x)) and np.all(np.isfinite(ekf.P))):
-            ekf.x, ekf.P = x_prior, P_prior
-        self.t_s = t_s
-
-    def update(self, reading, t_s=None):
-        stamp = reading.stamp_s if math.isfinite(reading.stamp_s) else t_s
-        if stamp is not None:
-            self.predict(float(stamp))
-        z, rows, cols, used, rejected = [], [], [], [], []
-        for name, gz, grows, gcols in self._measurements(reading):
-            if name in ('gps', 'mag') and not self._passes_gate(gz, grows, gcols):
-                rejected.append(name)
-                continue
-            z += gz
-            rows += grows
-            cols += gcols
-            used.append(name)
-        if rows:
-            self._fuse(np.array(z), rows, cols)
-        self.used, self.rejected = tuple(used), tuple(rejected)
-        return self.estimate()
-
-    def _passes_gate(self, z, rows, cols):
-        if self.innovation_gate_sigma is None:
-            return True
-        y = np.array(z) - self.ekf.x[cols]
-        y[np.array(cols) == _TH] = _np_wrap(y[np.array(cols) == _TH])
-        S = self.ekf.P[np.ix_(cols, cols)] + np.diag(self._r_std[rows] ** 2)
-        return float(y @ np.linalg.solve(S, y)) <= self.innovation_gate_sigma ** 2
-
-    def _measurements(self, reading):
-        geo, off, groups = self.geometry, self.excluded, []
-        lat, lon = reading.gps_latitude_deg, reading.gps_longitude_deg
-        if math.isfinite(lat) and math.isfinite(lon) and not (
-                'gps_latitude' in off or 'gps_longitude' in off) and (lat, lon) != self.last_gps:
-            self.last_gps = (lat, lon)
-            x, y = gps_to_local(lat, lon, geo)
-            groups.append(('gps', [x, y], [0, 1], [_X, _Y]))
-        mag = np.asarray(reading.mag_ut, dtype=float)
-        if mag.size >= 2 and math.isfinite(mag[0]) and math.isfinite(mag[1]) \
-                and (mag[0] != 0.0 or mag[1] != 0.0) and not ('mag_x' in off or 'mag_y' in off):
-            heading = float(_np_wrap(math.atan2(mag[0], mag[1]) - geo.mag_declination_rad))
-            groups.append(('mag', [heading], [2], [_TH]))
-        wheels = np.asarray(reading.wheel_speed_rad_s, dtype=float)
-        if off:
-            wheels = np.array([math.nan if f'wheel_speed_{w}' in off else s
-                               for w, s in zip(WHEELS, wheels, strict=False)])
-        plausible = np.abs(wheels) <= self.noise.max_plausible_wheel_speed_rad_s
-        if not np.all(plausible):
-            wheels = np.where(plausible, wheels, math.nan)
-        v = _np_odometry_speed(wheels, geo.wheel_radius_m)
-        if math.isfinite(v):
-            groups.append(('odometry', [v], [3], [_V]))
-        gyro = np.asarray(reading.gyro_rad_s, dtype=float)
-        if gyro.size >= 3 and abs(gyro[2]) <= self.noise.max_plausible_yaw_rate_rad_s \
-                and 'gyro_z' not in off:
-            groups.append(('gyro', [float(gyro[2])], [4], [_W]))
-        return groups
-
-    def _fuse(self, z, rows, cols):
-        H = np.zeros((len(cols), 5))
-        H[np.arange(len(cols)), cols] = 1.0
-        R = np.diag(self._r_std[rows] ** 2)
-        heading_rows = [k for k, c in enumerate(cols) if c == _TH]
-
-        def residual(a, b):
-            r = a - b
-            for k in heading_rows:
-                r[k] = float(_np_wrap(r[k]))
-            return r
-
-        ekf = self.ekf
-        x_prior, P_prior = ekf.x.copy(), ekf.P.copy()
-        ekf.dim_z = len(cols)
-        ekf.update(z, lambda s: H, lambda s: H @ s, R=R, residual=residual)
-        if not (np.all(np.isfinite(ekf.x)) and np.all(np.isfinite(ekf.P))):
-            ekf.x, ekf.P = x_prior, P_prior
-            return
-        ekf.x[_TH] = float(_np_wrap(ekf.x[_TH]))
 
 
 def record_reference_mission(n_steps, seed=1):

@@ -1,10 +1,10 @@
 """The compiled pose estimator against a filterpy reference, step by step.
 
 ``k11_core.lc.estimator`` runs the EKF arithmetic as numba kernels (``_ekf_kernels``).
-This file keeps the estimator as it was before, built on filterpy's
-``ExtendedKalmanFilter`` (``ReferenceEstimator``: the old ``_PoseEkf`` and the old
-numpy measurement, gate and update code), feeds it the readings the new one gets
-and asserts that state and covariance agree to RTOL at every step, and that the
+The estimator as it was before, built on filterpy's ``ExtendedKalmanFilter``
+(``FilterpyPoseEstimator`` in ``k11_core.lc.filterpy_reference``: the old ``_PoseEkf``
+and the old numpy measurement, gate and update code), is fed the readings the new one
+gets; this file asserts that state and covariance agree to RTOL at every step, and that the
 same channels are used and rejected. So filterpy stays a cross-check of the kernels.
 
 Agreement measure (per step, all elements): |x_new - x_ref| <= RTOL * max(|x_ref|, sigma),
@@ -16,9 +16,8 @@ import math
 
 import numpy as np
 import pytest
-from filterpy.kalman import ExtendedKalmanFilter
 
-from k11_core.faults import WHEELS, FaultInjection
+from k11_core.faults import FaultInjection
 from k11_core.lc import (
     EstimatorNoise,
     LocomotionController,
@@ -26,203 +25,15 @@ from k11_core.lc import (
     PoseEstimate,
     PoseEstimator,
     SensorGeometry,
-    gps_to_local,
     plan_from_mission,
 )
+from k11_core.lc.filterpy_reference import FilterpyPoseEstimator, ref_wrap_angle
 from k11_core.mission import load_reference_mission, shortest_open_tour
 from k11_core.rover import RoverParameters, Simulator
 
 RTOL = 1e-9
 DT_S = 0.05
 N_STEPS = 3000
-
-
-# ---------------------------------------------------------------- the filterpy reference
-_X, _Y, _TH, _V, _W = range(5)
-_LEFT = [WHEELS.index('FL'), WHEELS.index('BL')]
-_RIGHT = [WHEELS.index('FR'), WHEELS.index('BR')]
-
-
-def ref_wrap_angle(angle_rad):
-    return (np.asarray(angle_rad) + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def ref_odometry_speed(wheel_speed_rad_s, wheel_radius_m):
-    w = np.asarray(wheel_speed_rad_s, dtype=float)
-    sides = []
-    for idx in (_LEFT, _RIGHT):
-        vals = w[idx]
-        vals = vals[np.isfinite(vals)]
-        if vals.size == 0:
-            return math.nan
-        sides.append(float(vals.mean()))
-    return wheel_radius_m * 0.5 * (sides[0] + sides[1])
-
-
-def ref_magnetometer_heading(mag_x_ut, mag_y_ut, geo):
-    return float(ref_wrap_angle(math.atan2(mag_x_ut, mag_y_ut) - geo.mag_declination_rad))
-
-
-class _RefEkf(ExtendedKalmanFilter):
-    """filterpy EKF with the nonlinear unicycle prediction (eqs 7-9), midpoint heading."""
-
-    def __init__(self):
-        super().__init__(dim_x=5, dim_z=5)
-        self.dt_s = 0.0
-
-    def predict_x(self, u=0):
-        x = self.x
-        th, v = x[_TH], x[_V]
-        dt = self.dt_s
-        th_mid = th + 0.5 * x[_W] * dt
-        self.x = np.array([x[_X] + v * math.cos(th_mid) * dt, x[_Y] + v * math.sin(th_mid) * dt,
-                           float(ref_wrap_angle(th + x[_W] * dt)), v, x[_W]])
-
-
-class ReferenceEstimator:
-    """PoseEstimator before the compiled kernels (filterpy EKF, numpy per reading)."""
-
-    def __init__(self, x0, P0, noise, geometry, t0_s=None, fuse_repeated_gps=False,
-                 innovation_gate_sigma=5.0, excluded_channels=()):
-        self.innovation_gate_sigma = innovation_gate_sigma
-        self.excluded = frozenset(excluded_channels)
-        self.noise = noise
-        self.geometry = geometry
-        self._r_std = noise.measurement_std()
-        self.ekf = _RefEkf()
-        x0 = np.array(x0, dtype=float)
-        x0[_TH] = float(ref_wrap_angle(x0[_TH]))
-        self.ekf.x = x0
-        self.ekf.P = np.array(P0, dtype=float)
-        self.t_s = t0_s
-        self.used, self.rejected = (), ()
-        self.fuse_repeated_gps = fuse_repeated_gps
-        self.last_gps = None
-
-    @classmethod
-    def like(cls, est: PoseEstimator):
-        """A reference in the same state as a freshly made PoseEstimator."""
-        e = est.estimate()
-        ref = cls([e.x_m, e.y_m, e.theta_rad, e.v_m_s, e.omega_rad_s], e.covariance, est.noise,
-                  est.geometry, est.t_s, est.fuse_repeated_gps, est.innovation_gate_sigma,
-                  est.excluded_channels)
-        ref.last_gps = est._last_gps
-        return ref
-
-    def set_excluded_channels(self, channels):
-        self.excluded = frozenset(channels)
-
-    def estimate(self):
-        x = self.ekf.x
-        return PoseEstimate(math.nan if self.t_s is None else float(self.t_s),
-                            float(x[_X]), float(x[_Y]), float(x[_TH]), float(x[_V]),
-                            float(x[_W]), self.ekf.P.copy(), self.used, self.rejected)
-
-    def predict(self, t_s):
-        if not math.isfinite(t_s):
-            return
-        if self.t_s is None:
-            self.t_s = t_s
-            return
-        dt = t_s - self.t_s
-        if dt <= 0.0:
-            return
-        ekf = self.ekf
-        th, v = ekf.x[_TH], ekf.x[_V]
-        th_mid = th + 0.5 * ekf.x[_W] * dt
-        c, s = math.cos(th_mid), math.sin(th_mid)
-        F = np.eye(5)
-        F[_X, _TH] = -v * s * dt
-        F[_Y, _TH] = v * c * dt
-        F[_X, _V] = c * dt
-        F[_Y, _V] = s * dt
-        F[_X, _W] = -0.5 * v * s * dt * dt
-        F[_Y, _W] = 0.5 * v * c * dt * dt
-        F[_TH, _W] = dt
-        ekf.F = F
-        ekf.Q = self.noise.process_covariance(dt)
-        ekf.dt_s = dt
-        x_prior, P_prior = ekf.x.copy(), ekf.P.copy()
-        ekf.predict()
-        if not (np.all(np.isfinite(ekf.x)) and np.all(np.isfinite(ekf.P))):
-            ekf.x, ekf.P = x_prior, P_prior
-        self.t_s = t_s
-
-    def update(self, reading, t_s=None):
-        stamp = reading.stamp_s if math.isfinite(reading.stamp_s) else t_s
-        if stamp is not None:
-            self.predict(float(stamp))
-        z, rows, cols, used, rejected = [], [], [], [], []
-        for name, gz, grows, gcols in self._measurements(reading):
-            if name in ('gps', 'mag') and not self._passes_gate(gz, grows, gcols):
-                rejected.append(name)
-                continue
-            z += gz
-            rows += grows
-            cols += gcols
-            used.append(name)
-        if rows:
-            self._fuse(np.array(z), rows, cols)
-        self.used, self.rejected = tuple(used), tuple(rejected)
-        return self.estimate()
-
-    def _passes_gate(self, z, rows, cols):
-        if self.innovation_gate_sigma is None:
-            return True
-        y = np.array(z) - self.ekf.x[cols]
-        y[np.array(cols) == _TH] = ref_wrap_angle(y[np.array(cols) == _TH])
-        S = self.ekf.P[np.ix_(cols, cols)] + np.diag(self._r_std[rows] ** 2)
-        return float(y @ np.linalg.solve(S, y)) <= self.innovation_gate_sigma ** 2
-
-    def _measurements(self, reading):
-        geo, off, groups = self.geometry, self.excluded, []
-        lat, lon = reading.gps_latitude_deg, reading.gps_longitude_deg
-        if math.isfinite(lat) and math.isfinite(lon) and not (
-                'gps_latitude' in off or 'gps_longitude' in off) and (
-                self.fuse_repeated_gps or (lat, lon) != self.last_gps):
-            self.last_gps = (lat, lon)
-            x, y = gps_to_local(lat, lon, geo)
-            groups.append(('gps', [x, y], [0, 1], [_X, _Y]))
-        mag = np.asarray(reading.mag_ut, dtype=float)
-        if mag.size >= 2 and math.isfinite(mag[0]) and math.isfinite(mag[1]) \
-                and (mag[0] != 0.0 or mag[1] != 0.0) and not ('mag_x' in off or 'mag_y' in off):
-            groups.append(('mag', [ref_magnetometer_heading(mag[0], mag[1], geo)], [2], [_TH]))
-        wheels = np.asarray(reading.wheel_speed_rad_s, dtype=float)
-        if off:
-            wheels = np.array([math.nan if f'wheel_speed_{w}' in off else s
-                               for w, s in zip(WHEELS, wheels)])
-        plausible = np.abs(wheels) <= self.noise.max_plausible_wheel_speed_rad_s
-        if not np.all(plausible):
-            wheels = np.where(plausible, wheels, math.nan)
-        v = ref_odometry_speed(wheels, geo.wheel_radius_m)
-        if math.isfinite(v):
-            groups.append(('odometry', [v], [3], [_V]))
-        gyro = np.asarray(reading.gyro_rad_s, dtype=float)
-        if gyro.size >= 3 and abs(gyro[2]) <= self.noise.max_plausible_yaw_rate_rad_s \
-                and 'gyro_z' not in off:
-            groups.append(('gyro', [float(gyro[2])], [4], [_W]))
-        return groups
-
-    def _fuse(self, z, rows, cols):
-        H = np.zeros((len(cols), 5))
-        H[np.arange(len(cols)), cols] = 1.0
-        R = np.diag(self._r_std[rows] ** 2)
-        heading_rows = [k for k, c in enumerate(cols) if c == _TH]
-
-        def residual(a, b):
-            r = a - b
-            for k in heading_rows:
-                r[k] = float(ref_wrap_angle(r[k]))
-            return r
-
-        ekf = self.ekf
-        x_prior, P_prior = ekf.x.copy(), ekf.P.copy()
-        ekf.dim_z = len(cols)
-        ekf.update(z, lambda s: H, lambda s: H @ s, R=R, residual=residual)
-        if not (np.all(np.isfinite(ekf.x)) and np.all(np.isfinite(ekf.P))):
-            ekf.x, ekf.P = x_prior, P_prior
-            return
-        ekf.x[_TH] = float(ref_wrap_angle(ekf.x[_TH]))
 
 
 # ------------------------------------------------------------------------ comparison
@@ -244,7 +55,7 @@ class Agreement:
         xr = np.array([ref.x_m, ref.y_m, ref.theta_rad, ref.v_m_s, ref.omega_rad_s])
         xn = np.array([new.x_m, new.y_m, new.theta_rad, new.v_m_s, new.omega_rad_s])
         dx = xn - xr
-        dx[_TH] = float(ref_wrap_angle(dx[_TH]))
+        dx[2] = float(ref_wrap_angle(dx[2]))            # heading
         ex = float(np.max(np.abs(dx) / np.maximum(np.abs(xr), sig)))
         eP = float(np.max(np.abs(P_new - P_ref) / np.outer(sig, sig)))
         self.x, self.P = max(self.x, ex), max(self.P, eP)
@@ -253,7 +64,7 @@ class Agreement:
 
 
 def closed_loop(sim, lc, n_steps, hook=None):
-    """Drive lc on sim; a ReferenceEstimator follows lc.estimator reading by reading."""
+    """Drive lc on sim; a FilterpyPoseEstimator follows lc.estimator reading by reading."""
     ref, agree, headings, reached = None, Agreement(), [], 0
     for k in range(n_steps):
         if hook is not None:
@@ -264,8 +75,7 @@ def closed_loop(sim, lc, n_steps, hook=None):
         if lc.estimator is not None:
             if not had_estimator:
                 # The LC made its estimator from this reading and updated it with it too.
-                fresh = PoseEstimator.from_first_reading(reading, lc.noise, lc.geometry)
-                ref = ReferenceEstimator.like(fresh)
+                ref = FilterpyPoseEstimator.from_first_reading(reading, lc.noise, lc.geometry)
                 ref.set_excluded_channels(lc.estimator.excluded_channels)
             stamp = reading.stamp_s if math.isfinite(reading.stamp_s) else t
             # LocomotionController.step updates its estimator unless the reading is stale.
@@ -345,7 +155,7 @@ def test_perturbed_readings_match_filterpy(gate, repeated):
     est = PoseEstimator([0.0, 0.0, 0.3, 0.0, 0.0], np.diag([4.0, 4.0, 0.05, 0.01, 0.01]),
                         noise, geo, t0_s=0.0, fuse_repeated_gps=repeated,
                         innovation_gate_sigma=gate)
-    ref = ReferenceEstimator.like(est)
+    ref = FilterpyPoseEstimator.like(est)
     agree, rejected, used = Agreement(), set(), set()
     cmd = np.array([2.0, 3.5, 2.0, 3.5])
     for k in range(1500):
