@@ -514,11 +514,11 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
                 topics_short = ', '.join(f'{t} ({have} of {need})'
                                          for t, (have, need) in lacking.items())
                 return f'the publishers of {topics_short} (block {self.sync.gate.pending_index})'
-            late = sorted(p for p, k in self.acks.items() if k < self.block_index)
+            # Only the participants the simulator names hold it back.
             missing = [p for p in self.sync.last_block_participants
-                       if p not in self.acks or self.acks[p] < self.block_index]
-            if missing or late:
-                return (f"participant(s) {', '.join(sorted(set(missing) | set(late)))} "
+                       if self.acks.get(p, -1) < self.block_index]
+            if missing:
+                return (f"participant(s) {', '.join(sorted(missing))} "
                         f'(no ack of block {self.block_index})')
             return f'the simulator (every participant acknowledged block {self.block_index})'
 

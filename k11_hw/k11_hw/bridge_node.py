@@ -94,17 +94,6 @@ PARAMETERS = (
     Param('autostart', True, 'main(): configure and activate at start'),
 )
 _NODE_ONLY = ('diagnostics_rate_hz', 'mirror_rate_hz', 'encoder_counts_per_rev', 'autostart')
-_CELL_CAPACITY_AH = None
-
-
-def cell_capacity_ah() -> float:
-    """One cell's capacity for the BatteryState mirrors, Ah: the rover model's
-    ``RoverParameters.default().cell_cmax_c / 3600`` (as k11_sim's mirrors), not a literal."""
-    global _CELL_CAPACITY_AH
-    if _CELL_CAPACITY_AH is None:
-        from k11_core.rover import RoverParameters  # when first used, like the encoder's
-        _CELL_CAPACITY_AH = RoverParameters.default().cell_cmax_c / 3600.0
-    return _CELL_CAPACITY_AH
 
 
 # After the zero set-points and before closing the bus: time for an interface with its
@@ -144,10 +133,11 @@ class BridgeNode(LifecycleNode):
                                                             topics.STREAM_QOS)
         self._pub_diag = self.create_lifecycle_publisher(DiagnosticArray, '/diagnostics', 10)
         self._mirrors = None
-        self._counts_per_rev = self._cfg['encoder_counts_per_rev']
-        if not self._counts_per_rev:
-            from k11_core.rover import RoverParameters
-            self._counts_per_rev = float(RoverParameters.default().encoder_counts_per_rev)
+        from k11_core.rover import RoverParameters  # the rover model's figures, as k11_sim's
+        rover = RoverParameters.default()
+        self._counts_per_rev = (self._cfg['encoder_counts_per_rev']
+                                or float(rover.encoder_counts_per_rev))
+        self._cell_capacity_ah = rover.cell_cmax_c / 3600.0  # for the BatteryState mirrors
         if self._cfg['mirror_rate_hz'] > 0:
             pub = self.create_lifecycle_publisher
             self._mirrors = {
@@ -230,7 +220,7 @@ class BridgeNode(LifecycleNode):
         the hardware has no ground truth, so no odometry truth and no battery current)."""
         now = self._now_s()
         reading = dataclasses.replace(self.core.sample(fault_time_s=now), stamp_s=now)
-        mirrors = sensor_mirrors(reading, self._counts_per_rev, cell_capacity_ah())
+        mirrors = sensor_mirrors(reading, self._counts_per_rev, self._cell_capacity_ah)
         for pub, msg in zip(self._mirrors['battery'], mirrors.batteries):
             pub.publish(msg)
         self._mirrors['imu'].publish(mirrors.imu)

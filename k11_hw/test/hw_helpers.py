@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import itertools
+import shutil
+import subprocess
 from typing import List, Optional
 
 import can
@@ -66,3 +68,24 @@ class FlakyBus(can.BusABC):
     def shutdown(self) -> None:
         self.inner.shutdown()
         super().shutdown()
+
+
+# A private network namespace with multicast on loopback: python-can's
+# udp_multicast then crosses processes without sending a packet off the machine.
+NETNS_SETUP = ('ip link set lo up && ip link set lo multicast on && '
+               'ip route add 224.0.0.0/4 dev lo')
+
+
+def require_private_netns() -> None:
+    """Fail (naming what is missing) unless unshare -n, ip and msgpack are usable."""
+    assert shutil.which('unshare'), 'unshare (util-linux) is not installed: cannot isolate ' \
+        'udp_multicast in a private network namespace'
+    assert shutil.which('ip'), 'ip (iproute2) is not installed: cannot bring loopback up'
+    probe = subprocess.run(['unshare', '-n', 'sh', '-c', NETNS_SETUP], capture_output=True,
+                           text=True, timeout=20)
+    assert probe.returncode == 0, f'unshare -n / loopback set-up failed here: {probe.stderr}'
+    try:
+        import msgpack  # noqa: F401  (python-can's udp_multicast needs it)
+    except ImportError as exc:
+        raise AssertionError('python-can udp_multicast needs msgpack (pip install msgpack)') \
+            from exc

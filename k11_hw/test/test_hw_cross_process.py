@@ -6,17 +6,15 @@ cannot be made here, the test fails with the reason: it never passes unrun.
 """
 import json
 import os
-import shutil
 import subprocess
 import sys
 
 import numpy as np
+from hw_helpers import NETNS_SETUP, require_private_netns
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 PKG_ROOT = os.path.dirname(HERE)
 WS_ROOT = os.path.dirname(PKG_ROOT)
-NETNS_SETUP = ('ip link set lo up && ip link set lo multicast on && '
-               'ip route add 224.0.0.0/4 dev lo')
 
 
 def _env():
@@ -27,17 +25,7 @@ def _env():
 
 
 def test_virtual_k11_and_bridge_in_two_processes_over_udp_multicast():
-    assert shutil.which('unshare'), 'unshare (util-linux) is not installed: cannot isolate ' \
-        'udp_multicast in a private network namespace'
-    assert shutil.which('ip'), 'ip (iproute2) is not installed: cannot bring loopback up'
-    probe = subprocess.run(['unshare', '-n', 'sh', '-c', NETNS_SETUP], capture_output=True,
-                           text=True, timeout=20)
-    assert probe.returncode == 0, f'unshare -n / loopback set-up failed here: {probe.stderr}'
-    try:
-        import msgpack  # noqa: F401  (python-can's udp_multicast needs it)
-    except ImportError as exc:
-        raise AssertionError('python-can udp_multicast needs msgpack (pip install msgpack)') \
-            from exc
+    require_private_netns()
     script = os.path.join(HERE, 'xproc_bridge_side.py')
     proc = subprocess.run(
         ['unshare', '-n', 'sh', '-c', f'{NETNS_SETUP} && exec "{sys.executable}" "{script}"'],

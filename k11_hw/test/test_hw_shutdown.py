@@ -10,11 +10,11 @@ namespace cannot be made the test fails with the reason: it never passes unrun.
 """
 import json
 import os
-import shutil
 import subprocess
 import sys
 
 import pytest
+from hw_helpers import NETNS_SETUP, require_private_netns
 
 from k11_hw.protocol import MODE_ENABLE
 
@@ -22,25 +22,13 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 PKG_ROOT = os.path.dirname(HERE)
 WS_ROOT = os.path.dirname(PKG_ROOT)
 BRIDGE_NODE = os.path.join(WS_ROOT, 'install', 'k11_hw', 'lib', 'k11_hw', 'bridge_node')
-NETNS_SETUP = ('ip link set lo up && ip link set lo multicast on && '
-               'ip route add 224.0.0.0/4 dev lo')
 
 pytestmark = pytest.mark.graph
 
 
 def _run_side(signame):
     assert os.access(BRIDGE_NODE, os.X_OK), f'{BRIDGE_NODE} is not built: run ./k11 setup'
-    assert shutil.which('unshare'), 'unshare (util-linux) is not installed: cannot isolate ' \
-        'udp_multicast in a private network namespace'
-    assert shutil.which('ip'), 'ip (iproute2) is not installed: cannot bring loopback up'
-    probe = subprocess.run(['unshare', '-n', 'sh', '-c', NETNS_SETUP], capture_output=True,
-                           text=True, timeout=20)
-    assert probe.returncode == 0, f'unshare -n / loopback set-up failed here: {probe.stderr}'
-    try:
-        import msgpack  # noqa: F401  (python-can's udp_multicast needs it)
-    except ImportError as exc:
-        raise AssertionError('python-can udp_multicast needs msgpack (pip install msgpack)') \
-            from exc
+    require_private_netns()
     env = dict(os.environ)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     paths = [PKG_ROOT, os.path.join(WS_ROOT, 'src', 'k11_core')]

@@ -25,18 +25,7 @@ import math
 
 import numpy as np
 
-try:  # pragma: no cover - exercised by whichever environment runs the tests
-    import numba
-
-    def njit(fn):
-        return numba.njit(cache=True, nogil=True)(fn)
-
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    def njit(fn):
-        return fn
-
-    HAVE_NUMBA = False
+from .._jit import njit
 
 N = 5
 TH = 2                  # heading index (wrapped residual and state)
@@ -125,6 +114,26 @@ def _invert(A, m, out):
 
 
 @njit
+def _sandwich(A, P):
+    """A P A' for 5x5 matrices, summed in a fixed order (as filterpy's dot products)."""
+    AP = np.empty((N, N))
+    for i in range(N):
+        for j in range(N):
+            acc = 0.0
+            for k in range(N):
+                acc += A[i, k] * P[k, j]
+            AP[i, j] = acc
+    out = np.empty((N, N))
+    for i in range(N):
+        for j in range(N):
+            acc = 0.0
+            for k in range(N):
+                acc += AP[i, k] * A[j, k]
+            out[i, j] = acc
+    return out
+
+
+@njit
 def ekf_predict(x, P, dt, q):
     """Propagate x (5,) and P (5, 5) in place over dt > 0 s; q: process densities (5,).
 
@@ -150,20 +159,8 @@ def ekf_predict(x, P, dt, q):
     F[0, 4] = -0.5 * v * s * dt * dt
     F[1, 4] = 0.5 * v * c * dt * dt
     F[2, 4] = dt
-    FP = np.empty((N, N))
+    Pn = _sandwich(F, P)
     for i in range(N):
-        for j in range(N):
-            acc = 0.0
-            for k in range(N):
-                acc += F[i, k] * P[k, j]
-            FP[i, j] = acc
-    Pn = np.empty((N, N))
-    for i in range(N):
-        for j in range(N):
-            acc = 0.0
-            for k in range(N):
-                acc += FP[i, k] * F[j, k]
-            Pn[i, j] = acc
         Pn[i, i] += q[i] * dt
     if not _all_finite(xn, Pn):
         return False
@@ -245,23 +242,13 @@ def ekf_update(x, P, r2, z, mask):
     for i in range(N):
         for a in range(m):
             A[i, idx[a]] -= K[i, a]
-    AP = np.empty((N, N))
+    Pn = _sandwich(A, P)
     for i in range(N):
         for j in range(N):
-            acc = 0.0
-            for k in range(N):
-                acc += A[i, k] * P[k, j]
-            AP[i, j] = acc
-    Pn = np.empty((N, N))
-    for i in range(N):
-        for j in range(N):
-            acc = 0.0
-            for k in range(N):
-                acc += AP[i, k] * A[j, k]
             krk = 0.0
             for a in range(m):
                 krk += K[i, a] * r2[idx[a]] * K[j, a]
-            Pn[i, j] = acc + krk
+            Pn[i, j] += krk
     if not _all_finite(xn, Pn):
         return False
     xn[TH] = wrap(xn[TH])

@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from .._jit import njit
 from .layout import (
     BK_ACP,
     BK_ACS,
@@ -206,19 +207,6 @@ from .layout import (
     WK_V0,
     WK_VMIN0,
 )
-
-try:  # pragma: no cover - exercised by whichever environment runs the tests
-    import numba
-
-    def njit(fn):
-        return numba.njit(cache=True, nogil=True)(fn)
-
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    def njit(fn):
-        return fn
-
-    HAVE_NUMBA = False
 
 TOL_T = 1e-9          # time comparisons (fault onsets, sensor periods)
 
