@@ -40,6 +40,7 @@ from k11_core.lc import (  # noqa: E402
     proportional_command,
 )
 from k11_core.lc.filterpy_reference import FilterpyPoseEstimator  # noqa: E402
+from k11_core.rover import AxleFriction  # noqa: E402
 from k11_core.types import SensorReading  # noqa: E402
 
 GEO = SensorGeometry(0.15, 37.41, -122.06, 6_371_000.0, math.radians(13.5))
@@ -152,14 +153,14 @@ def main(closed_loop_steps=4000):
     est = PoseEstimator([0, 0, 0, 0, 0], np.eye(5), EstimatorNoise(), GEO, t0_s=0.0)
     e_ms = report('PoseEstimator.update', timed(lambda r, k: est.update(r), data))
 
-    mu = friction_coefficients(0.02, {'BL': 10.0})
+    mu = friction_coefficients(AxleFriction(0.0, 0.02, 0.0, 2.5), {'BL': 10.0}, 2.5)
     report('proportional_command', timed(lambda r, k: proportional_command(
         0.1, 0.5, 0.3, 0.15, 5.0), data))
     report('differential_speed_command',
            timed(lambda r, k: differential_speed_command(0.1, 0.5, 0.3, 0.15, 5.0, mu), data))
 
     for label, diag in (('proportional', {}), ('friction_robust', {'BL': 10.0})):
-        lc = LocomotionController(GEO, 5.0, 0.02)
+        lc = LocomotionController(GEO, 5.0, AxleFriction(0.0, 0.02, 0.0, 2.5))
         lc.set_plan([PlanWaypoint(1, 5000.0, 0.0, 0.5, 10.0)])
         lc.set_diagnosis(diag)
         s_ms = report(f'LocomotionController.step ({label})',

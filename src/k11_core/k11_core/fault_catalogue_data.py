@@ -115,11 +115,18 @@ MAGNITUDE_MEANING: Dict[str, Dict[str, str]] = {
     },
     'motor_friction': {
         'meaning': (
-            "Multiplier m of the wheel's nominal axle viscous friction mu_f (parameter "
-            'axle_viscous_friction_nms; 1 = healthy): mu_f becomes m * mu_f,nominal (paper '
-            '8.2: x10 on BL). Several on one wheel multiply. The locomotion controller reads '
-            'this multiplier from IDENTIFIED motor_friction:<wheel> candidates.'),
-        'source': 'faults.py; ' + _KERNELS,
+            "Friction factor m of the wheel's axle (1 = healthy; paper 8.2: x10 on BL): at the "
+            'reference speed omega_ref (friction_fault_reference_speed_rad_s, 2.5 rad/s = '
+            '0.5 m/s) the axle friction torque is m x the healthy tau_f0 + mu_f omega_ref. The '
+            'added torque (m - 1) tau_h(omega_ref) is split: the share s '
+            '(friction_fault_coulomb_share) is speed-independent (Coulomb: tau_f0 grows by '
+            's (m - 1) tau_h(omega_ref)), the rest viscous (mu_f grows by (1 - s) (m - 1) '
+            'tau_h(omega_ref) / omega_ref), as a brake (3.3.5) adds dry friction and some drag. '
+            'At a wheel speed omega the fault adds (m - 1) tau_h(omega_ref) (s + (1 - s) '
+            'omega / omega_ref); a diagnoser identifies m from that added torque '
+            '(rover.AxleFriction.factor_from_added_torque). Several on one wheel multiply. The '
+            'locomotion controller reads m from IDENTIFIED motor_friction:<wheel> candidates.'),
+        'source': 'faults.py; rover/friction.py; ' + _KERNELS,
     },
     'sensor_bias': {
         'meaning': (

@@ -12,7 +12,8 @@ new ones, never rename.
 Magnitude semantics (the unit is in each mode's ``unit``):
 
 * component faults: the value of the changed parameter, e.g. the friction
-  multiplier on mu_f, the parasitic current in A, the fraction of capacity lost;
+  factor m (axle torque at the reference speed = m x healthy), the parasitic
+  current in A, the fraction of capacity lost;
 * ``sensor_bias``: offset added to the true value, in the channel's own unit;
 * ``sensor_drift``: offset growth rate, channel unit per second;
 * ``sensor_scale``: gain multiplying the true value (1 = healthy);
@@ -168,7 +169,8 @@ FAULT_MODES: Dict[str, FaultMode] = {m.mode: m for m in (
               has_magnitude=False),
     FaultMode('motor_friction', FaultKind.COMPONENT, TargetKind.WHEEL, 'factor', 1.0,
               (2.0, 10.0), (1.0, 50.0), 'electro-mechanical', 'mechanical brake (3.3.5)',
-              'Axle viscous friction mu_f multiplied by m (paper 8.2: x10 on BL).'),
+              'Axle friction torque at the reference speed multiplied by m, the added part '
+              'partly Coulomb, partly viscous (paper 8.2: x10 on BL).'),
     FaultMode('sensor_bias', FaultKind.SENSOR, TargetKind.CHANNEL, 'channel unit', 0.0,
               (-1.0, 1.0), (-_INF, _INF), 'sensors', 'software substitution (3.3.6)',
               'Constant offset m added to the true value (paper 8.3: +0.5 V on cell 1).'),

@@ -14,8 +14,10 @@ from k11_core.lc.controllers import (
     proportional_side_speeds,
     saturate_side_speeds,
 )
+from k11_core.rover import AxleFriction
 
 R_W, MAX_W = 0.15, 5.0
+VISCOUS_ONLY = AxleFriction(0.0, 0.02, 0.0, 2.5)   # the paper's mu_f only
 FL, FR, BL, BR = (WHEELS.index(w) for w in ('FL', 'FR', 'BL', 'BR'))
 
 
@@ -60,12 +62,12 @@ def test_differential_eqs_56_57_hold_exactly():
 
 
 def test_differential_slows_the_high_friction_wheel_and_saturates_keeping_side_means():
-    mu = friction_coefficients(0.02, {'BL': 10.0})
+    mu = friction_coefficients(VISCOUS_ONLY, {'BL': 10.0}, 0.5 / R_W)
     cmd = differential_speed_command(0.0, 0.5, 0.3, R_W, MAX_W, mu)
     assert cmd[BL] < cmd[FL] and cmd[FR] == pytest.approx(cmd[BR])
     assert cmd[FR] == pytest.approx(0.5 / R_W)
     fast = differential_speed_command(0.3, 0.74, 0.3, R_W, MAX_W, friction_coefficients(
-        0.5, {'BL': 50.0}))
+        AxleFriction(0.0, 0.5, 0.0, 2.5), {'BL': 50.0}, 0.74 / R_W))
     assert np.max(np.abs(fast)) == pytest.approx(MAX_W)   # at the limit, not beyond
     # Side means still consistent with one saturated (u_L, u_R) pair keeping the turn.
     u_l = 0.5 * (fast[FL] + fast[BL]) * R_W
@@ -82,15 +84,32 @@ def test_equal_friction_reduces_to_proportional():
 
 def test_friction_inputs_are_validated_and_not_mutated():
     diag = {'BL': 10.0}
-    mu = friction_coefficients(0.02, diag)
+    mu = friction_coefficients(VISCOUS_ONLY, diag, 2.5)
     assert diag == {'BL': 10.0}
+    # viscous-only axle: the paper's mu_f x m at any speed
     assert mu[BL] == pytest.approx(0.2) and mu[FL] == pytest.approx(0.02)
+    assert friction_coefficients(VISCOUS_ONLY, diag, 1.0)[BL] == pytest.approx(0.2)
     with pytest.raises(ValueError, match='unknown wheel'):
-        friction_coefficients(0.02, {'XX': 2.0})
+        friction_coefficients(VISCOUS_ONLY, {'XX': 2.0}, 2.5)
     with pytest.raises(ValueError, match='BL'):
-        friction_coefficients(0.02, {'BL': math.nan})
+        friction_coefficients(VISCOUS_ONLY, {'BL': math.nan}, 2.5)
     with pytest.raises(ValueError, match='BL'):
-        friction_coefficients(0.02, {'BL': 0.5})      # below the catalogue's allowed range
+        friction_coefficients(VISCOUS_ONLY, {'BL': 0.5}, 2.5)   # below the allowed range
+    with pytest.raises(ValueError, match='AxleFriction'):
+        friction_coefficients(0.02, diag, 2.5)
+
+
+def test_friction_with_a_coulomb_part_is_the_torque_over_speed():
+    """Eqs. 52-55 take axle torque / speed at the cruise wheel speed: with a Coulomb
+    part the faulty wheel's coefficient is m x healthy at the reference speed, and the
+    high-friction wheel weighs more at low speed (dry friction does not fall with speed)."""
+    axle = AxleFriction(0.15, 0.4, 0.6, 2.5)
+    healthy_ref = (0.15 + 0.4 * 2.5) / 2.5
+    at_ref = friction_coefficients(axle, {'BL': 10.0}, 2.5)
+    assert at_ref[FL] == pytest.approx(healthy_ref)
+    assert at_ref[BL] == pytest.approx(10.0 * healthy_ref)
+    slow = friction_coefficients(axle, {'BL': 10.0}, 1.5)
+    assert slow[BL] / slow[FL] > at_ref[BL] / at_ref[FL]
     with pytest.raises(ValueError):
         differential_factors([0.1, 0.1, -1.0, 0.1])
     arr = np.array([0.1, 0.2, 0.3, 0.4])

@@ -13,6 +13,7 @@ from k11_core.lc.diagnosis import (
     STATUS_NOMINAL,
 )
 from k11_core.lc.estimator import SensorGeometry
+from k11_core.rover import AxleFriction
 
 NOMINAL, DETECTED, ISOLATED, IDENTIFIED = (STATUS_NOMINAL, STATUS_DETECTED, STATUS_ISOLATED,
                                            STATUS_IDENTIFIED)
@@ -50,7 +51,8 @@ def test_disagreeing_diagnosers_give_the_larger_multiplier_per_wheel():
 
 
 def test_the_result_drives_the_controller_choice():
-    lc = LocomotionController(SensorGeometry(0.2, 37.4, -122.0), 8.0, 0.4)
+    lc = LocomotionController(SensorGeometry(0.2, 37.4, -122.0), 8.0,
+                              AxleFriction(0.15, 0.4, 0.5, 2.5))
     book = DiagnosisBook()
     book.update('a', IDENTIFIED, [friction('BL', 10.0)])
     book.update('b', NOMINAL, [])

@@ -18,11 +18,13 @@ from k11_core.lc import (
     WaypointFollower,
     local_to_gps,
 )
+from k11_core.rover import AxleFriction
 from k11_core.types import SensorReading
 
 GEO = SensorGeometry(wheel_radius_m=0.15, gps_origin_lat_deg=37.41, gps_origin_lon_deg=-122.06,
                      mag_declination_rad=math.radians(13.5))
 MAX_W = 5.0
+AXLE = AxleFriction(0.0, 0.02, 0.0, 2.5)
 FL, FR, BL, BR = (WHEELS.index(w) for w in ('FL', 'FR', 'BL', 'BR'))
 
 
@@ -71,7 +73,7 @@ def drive(lc, seconds, start=(0.0, 0.0, 0.0), track_m=1.0, seed=0, rate_hz=20.0,
 
 
 def make_lc(**kw):
-    return LocomotionController(GEO, MAX_W, 0.02, **kw)
+    return LocomotionController(GEO, MAX_W, AXLE, **kw)
 
 
 def test_follower_reaches_waypoints_in_order_and_collects_reward():
@@ -264,7 +266,7 @@ def test_noise_and_params_are_validated():
     with pytest.raises(ValueError, match='controller'):
         make_lc(controller='fancy')
     with pytest.raises(ValueError, match='max_wheel_speed'):
-        LocomotionController(GEO, -1.0, 0.02)
+        LocomotionController(GEO, -1.0, AXLE)
     assert EstimatorNoise().measurement_std().shape == (5,)
 
 

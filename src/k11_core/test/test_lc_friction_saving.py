@@ -6,7 +6,7 @@ import pytest
 
 from k11_core.faults import FaultInjection
 from k11_core.lc import differential_speed_command, friction_coefficients, proportional_command
-from k11_core.rover import RoverParameters, Simulator
+from k11_core.rover import AxleFriction, RoverParameters, Simulator
 
 DT_S = 0.05
 CRUISE_M_S = 0.5
@@ -32,7 +32,8 @@ def test_robust_controller_draws_less_current_at_the_same_mean_speed():
     p = RoverParameters.default()
     limit = p.max_wheel_speed_rad_s
     proportional = proportional_command(0.0, CRUISE_M_S, 0.3, p.wheel_radius_m, limit)
-    mu = friction_coefficients(p.axle_viscous_friction_nms, {'BL': 10.0})
+    mu = friction_coefficients(AxleFriction.from_rover_parameters(p), {'BL': 10.0},
+                               CRUISE_M_S / p.wheel_radius_m)
     robust = differential_speed_command(0.0, CRUISE_M_S, 0.3, p.wheel_radius_m, limit, mu)
     # Eqs. 56-57: each side's mean command is unchanged.
     assert robust[0] + robust[2] == pytest.approx(proportional[0] + proportional[2])

@@ -47,6 +47,8 @@ FREE_ENERGY = {
     'controller_quiescent_power_w': (0.01, 2.0, 'logic supply of a digital motion controller'),
     'nominal_initial_soc': (0.35, 0.80,
                             'well below full charge (REFERENCE.md 1: ~57 % to first order)'),
+    'friction_fault_coulomb_share': (0.02, 0.98,
+                                     'a brake: from nearly all viscous to nearly all dry'),
 }
 # Stage 2 (thermal, with the energy parameters fixed)
 FREE_THERMAL = {
@@ -205,6 +207,8 @@ def fit(base: RoverParameters, H: float = 1.0, h: float = 0.25, max_nfev: int = 
 def table(a) -> str:
     rows = ['| figure | target | achieved | error |', '|---|---|---|---|']
     for t in TARGETS:
+        if t.key == 'fig8_eod_s':      # reported below the table: not a calibration row
+            continue
         got = a[t.key]
         if math.isinf(t.value):
             tgt = 'never'
@@ -291,8 +295,9 @@ def main() -> int:
     print(f'evaluation at 0.05 s / 0.01 s: {time.time() - t:.1f} s', file=sys.stderr)
     for k in list(FREE) + list(TIED):
         print(f'{k} = {getattr(p, k):.6g}')
-    extra = (f"\nFig. 8 (one cell from 22 % SOC to 3.0 V) under other loads: BL friction x10 at "
-             f"0.5 m/s with the proportional LC ({a['fig8_prop_current_a']:.2f} A pack) "
+    extra = (f"\nNot a calibration row: Fig. 8 (one cell from 22 % SOC to 3.0 V, target 1800 s) "
+             f"takes {a['fig8_eod_s']:.0f} s under the nominal 0.5 m/s mission load; under other "
+             f"loads: BL friction x10 at 0.5 m/s with the proportional LC ({a['fig8_prop_current_a']:.2f} A pack) "
              f"{a['fig8_prop_eod_s']:.0f} s; with the friction-robust LC "
              f"({a['fig8_robust_current_a']:.2f} A) {a['fig8_robust_eod_s']:.0f} s. A cell "
              f"reaches 3.0 V at 1800 s from 22 % SOC at a constant "

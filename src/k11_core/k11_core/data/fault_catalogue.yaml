@@ -355,7 +355,9 @@ modes:
     kind: component
     subsystem: electro-mechanical
     injection: mechanical brake (3.3.5)
-    description: "Axle viscous friction mu_f multiplied by m (paper 8.2: x10 on BL)."
+    description: >-
+      Axle friction torque at the reference speed multiplied by m, the added part partly Coulomb,
+      partly viscous (paper 8.2: x10 on BL).
     fault_id_form: "motor_friction:<wheel>"
     target_kind: wheel
     has_magnitude: true
@@ -364,11 +366,17 @@ modes:
     typical_range: [2.0, 10.0]
     allowed_range: [1.0, 50.0]
     magnitude_meaning: >-
-      Multiplier m of the wheel's nominal axle viscous friction mu_f (parameter
-      axle_viscous_friction_nms; 1 = healthy): mu_f becomes m * mu_f,nominal (paper 8.2: x10 on
-      BL). Several on one wheel multiply. The locomotion controller reads this multiplier from
-      IDENTIFIED motor_friction:<wheel> candidates.
-    meaning_from: "faults.py; rover/kernels.py eval_faults"
+      Friction factor m of the wheel's axle (1 = healthy; paper 8.2: x10 on BL): at the reference
+      speed omega_ref (friction_fault_reference_speed_rad_s, 2.5 rad/s = 0.5 m/s) the axle friction
+      torque is m x the healthy tau_f0 + mu_f omega_ref. The added torque (m - 1) tau_h(omega_ref)
+      is split: the share s (friction_fault_coulomb_share) is speed-independent (Coulomb: tau_f0
+      grows by s (m - 1) tau_h(omega_ref)), the rest viscous (mu_f grows by (1 - s) (m - 1)
+      tau_h(omega_ref) / omega_ref), as a brake (3.3.5) adds dry friction and some drag. At a wheel
+      speed omega the fault adds (m - 1) tau_h(omega_ref) (s + (1 - s) omega / omega_ref); a
+      diagnoser identifies m from that added torque (rover.AxleFriction.factor_from_added_torque).
+      Several on one wheel multiply. The locomotion controller reads m from IDENTIFIED
+      motor_friction:<wheel> candidates.
+    meaning_from: "faults.py; rover/friction.py; rover/kernels.py eval_faults"
     progressions_allowed: [abrupt, progressive]
     progressive_ramps: true
     progressive_behaviour: >-

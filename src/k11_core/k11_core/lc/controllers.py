@@ -12,7 +12,8 @@ wheel exceeds the limit; only when the turn alone exceeds the limit is the turn
 scaled down as well (forward speed 0).
 
 Diagnosis input (``FrictionDiagnosis``): a mapping wheel name -> friction
-multiplier on the nominal axle viscous friction mu_f, e.g. ``{'BL': 10.1}``.
+factor m of the wheel's axle (the catalogue's motor_friction magnitude; at the
+reference speed the axle torque is m x the healthy one), e.g. ``{'BL': 10.1}``.
 The node builds it from k11_msgs/Diagnosis candidates with status IDENTIFIED
 whose fault id is ``motor_friction:<wheel>`` (see
 ``friction_multipliers_from_candidates``); wheels absent from it are nominal (x1).
@@ -26,6 +27,7 @@ from typing import Dict, FrozenSet, Iterable, Mapping, Optional, Tuple
 import numpy as np
 
 from ..faults import FAULT_MODES, WHEELS, FaultKind, UnknownFaultError, parse_fault_id
+from ..rover.friction import AxleFriction
 
 FrictionDiagnosis = Mapping[str, float]
 """wheel ('FL', 'FR', 'BL', 'BR') -> identified friction multiplier (1 = healthy)."""
@@ -94,8 +96,9 @@ def proportional_command(heading_error_rad: float, cruise_speed_m_s: float,
 def differential_factors(friction_nms) -> np.ndarray:
     """Eqs 52-55 multipliers k_w (WHEELS order); k_F + k_B = 2 on each side.
 
-    ``friction_nms``: axle viscous friction mu_f per wheel in N m s/rad. The paper
-    adds 1 to mu_f, so the 1 is in the same unit (N m s/rad).
+    ``friction_nms``: axle friction per wheel in N m s/rad (the paper's mu_f; here the
+    equivalent viscous coefficient of ``friction_coefficients``). The paper adds 1 to
+    mu_f, so the 1 is in the same unit (N m s/rad).
     """
     return np.array(_differential_factors(friction_nms))
 
@@ -144,16 +147,19 @@ def differential_speed_command(heading_error_rad: float, cruise_speed_m_s: float
     return np.array([min(max(w, lo), hi) for w in wheels], dtype=float)
 
 
-def friction_coefficients(nominal_friction_nms: float,
-                          multipliers: FrictionDiagnosis) -> np.ndarray:
-    """mu_f per wheel (N m s/rad, WHEELS order) = nominal x multiplier (1 if absent).
+def friction_coefficients(axle: AxleFriction, multipliers: FrictionDiagnosis,
+                          wheel_speed_rad_s: float) -> np.ndarray:
+    """Axle friction of each wheel as eqs. 52-55 take it (N m s/rad, WHEELS order): the
+    equivalent viscous coefficient (axle torque / speed) at ``wheel_speed_rad_s`` of an
+    axle with the wheel's friction factor (1 if absent; ``rover.friction`` says what a
+    factor does). With a viscous-only axle this is the paper's mu_f x m.
 
     Raises ValueError naming the bad wheel or multiplier.
     """
-    if not math.isfinite(nominal_friction_nms) or nominal_friction_nms < 0.0:
-        raise ValueError(f'nominal friction must be finite and >= 0, got {nominal_friction_nms}')
+    if not isinstance(axle, AxleFriction):
+        raise ValueError(f'axle must be a k11_core.rover.AxleFriction, got {axle!r}')
     lo, hi = FAULT_MODES['motor_friction'].allowed_range
-    mu = np.full(4, float(nominal_friction_nms))
+    factors = [1.0] * 4
     for wheel, factor in multipliers.items():
         if wheel not in WHEELS:
             raise ValueError(f'unknown wheel {wheel!r} in friction diagnosis; expected one of '
@@ -162,8 +168,8 @@ def friction_coefficients(nominal_friction_nms: float,
                 or not math.isfinite(factor) or not lo <= factor <= hi:
             raise ValueError(f'friction multiplier for {wheel} must be a finite number in '
                              f'[{lo}, {hi}], got {factor!r}')
-        mu[WHEELS.index(wheel)] *= float(factor)
-    return mu
+        factors[WHEELS.index(wheel)] *= float(factor)
+    return np.array([axle.equivalent_viscous_nms(wheel_speed_rad_s, m) for m in factors])
 
 
 def friction_multipliers_from_candidates(

@@ -5,8 +5,9 @@ told apart by ``diagnoser``). The book keeps the **latest accepted diagnosis of 
 diagnoser** the controller acts on, and combines them into the two things the
 controller uses:
 
-* ``friction_multipliers()`` (``FrictionDiagnosis``, wheel -> multiplier on the
-  nominal axle friction mu_f, for the friction-robust law, eqs 52-57): per wheel,
+* ``friction_multipliers()`` (``FrictionDiagnosis``, wheel -> friction factor m of
+  its axle, the catalogue's motor_friction magnitude, for the friction-robust law,
+  eqs 52-57): per wheel,
   the ``motor_friction:<wheel>`` magnitudes of the diagnosers whose latest status is
   IDENTIFIED; when two disagree, **the larger multiplier** (the conservative choice
   for the robust law: it moves more load off the suspect wheel). A wheel no

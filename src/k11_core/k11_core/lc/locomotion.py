@@ -18,6 +18,7 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
+from ..rover.friction import AxleFriction
 from ..types import SensorReading, validate_wheel_command
 from .controllers import (
     FrictionDiagnosis,
@@ -75,7 +76,7 @@ class LocomotionController:
     """
 
     def __init__(self, geometry: SensorGeometry, max_wheel_speed_rad_s: float,
-                 nominal_friction_nms: float, params: FollowerParams = _DEFAULT_PARAMS,
+                 axle_friction: AxleFriction, params: FollowerParams = _DEFAULT_PARAMS,
                  noise: EstimatorNoise = _DEFAULT_NOISE, x0=None, P0=None,
                  controller: str = 'auto') -> None:
         if controller not in CONTROLLER_CHOICES:
@@ -83,12 +84,14 @@ class LocomotionController:
                              f'{controller!r}')
         if not math.isfinite(max_wheel_speed_rad_s) or max_wheel_speed_rad_s <= 0.0:
             raise ValueError(f'max_wheel_speed_rad_s must be > 0, got {max_wheel_speed_rad_s}')
-        friction_coefficients(nominal_friction_nms, {})  # validates the nominal value
+        if not isinstance(axle_friction, AxleFriction):
+            raise ValueError('axle_friction must be a k11_core.rover.AxleFriction, got '
+                             f'{axle_friction!r}')
         self.geometry = geometry
         self.params = params
         self.noise = noise
         self.max_wheel_speed_rad_s = float(max_wheel_speed_rad_s)
-        self.nominal_friction_nms = float(nominal_friction_nms)
+        self.axle_friction = axle_friction
         self.controller_choice = controller
         self.follower = WaypointFollower(
             params, self.max_wheel_speed_rad_s * geometry.wheel_radius_m)
@@ -99,16 +102,16 @@ class LocomotionController:
                                            geometry)
         self._excluded_channels: frozenset = frozenset()
         self._multipliers: Dict[str, float] = {}
-        self._friction = friction_coefficients(self.nominal_friction_nms, {})
+        self._friction_cache: Tuple[float, Optional[np.ndarray]] = (math.nan, None)
         self._last_fresh_t: Optional[float] = None
         self._stop_reason = ''
         self._plan_id: Optional[int] = None
 
     @classmethod
     def from_rover_parameters(cls, p, **kwargs) -> 'LocomotionController':
-        """Build from a RoverParameters (wheel radius, limits, GPS origin, mu_f)."""
+        """Build from a RoverParameters (wheel radius, limits, GPS origin, axle friction)."""
         return cls(SensorGeometry.from_rover_parameters(p), float(p.max_wheel_speed_rad_s),
-                   float(p.axle_viscous_friction_nms), **kwargs)
+                   AxleFriction.from_rover_parameters(p), **kwargs)
 
     @property
     def max_speed_m_s(self) -> float:
@@ -170,12 +173,22 @@ class LocomotionController:
         A bad diagnosis is rejected with the reason and the previous one kept.
         """
         try:
-            mu = friction_coefficients(self.nominal_friction_nms, dict(multipliers))
+            friction_coefficients(self.axle_friction, dict(multipliers), 1.0)   # validates
         except (ValueError, TypeError, AttributeError) as exc:
             return False, str(exc)
         self._multipliers = {w: float(f) for w, f in dict(multipliers).items()}
-        self._friction = mu
+        self._friction_cache = (math.nan, None)
         return True, ''
+
+    def friction_at(self, cruise_speed_m_s: float) -> np.ndarray:
+        """Eqs. 52-55's friction per wheel at the wheel speed of ``cruise_speed_m_s``
+        (cached: the cruise speed changes only with the plan's legs)."""
+        speed, mu = self._friction_cache
+        if mu is None or speed != cruise_speed_m_s:
+            mu = friction_coefficients(self.axle_friction, self._multipliers,
+                                       cruise_speed_m_s / self.geometry.wheel_radius_m)
+            self._friction_cache = (cruise_speed_m_s, mu)
+        return mu
 
     def set_faulty_sensors(self, channels) -> Tuple[bool, str]:
         """Stop using these sensor channels in the pose estimate (e.g. from
@@ -279,7 +292,8 @@ class LocomotionController:
         if self.controller_in_use == FRICTION_ROBUST:
             command = differential_speed_command(guidance.control_heading_error_rad,
                                                  guidance.cruise_speed_m_s, gain, r_w,
-                                                 self.max_wheel_speed_rad_s, self._friction)
+                                                 self.max_wheel_speed_rad_s,
+                                                 self.friction_at(guidance.cruise_speed_m_s))
         else:
             command = proportional_command(guidance.control_heading_error_rad,
                                            guidance.cruise_speed_m_s, gain, r_w,

@@ -7,9 +7,11 @@ predictor:
 * ``RoverModel``       progpy-style model: initialize / next_state (pure) / output / event_state
 * ``Simulator``        stateful rover with sensors, faults, EOL events, energy ledger
 * ``BatchSimulator``   N rovers at once for Monte Carlo / sigma-point prediction
+* ``AxleFriction``     axle friction and what a motor_friction factor does to it
 * ``load_scenario``    YAML scenario files (data/scenarios/*.yaml)
 """
 from .batch import BatchSimulator
+from .friction import AxleFriction
 from .model import EolEvent, RoverModel, TruthState
 from .params import RoverParameters, load_rover_parameters
 from .scenario import Scenario, load_scenario, straight_command
@@ -17,4 +19,4 @@ from .simulator import RunResult, Simulator
 
 __all__ = ['RoverParameters', 'load_rover_parameters', 'RoverModel', 'Simulator', 'TruthState',
            'EolEvent', 'BatchSimulator', 'load_scenario', 'Scenario', 'RunResult',
-           'straight_command']
+           'straight_command', 'AxleFriction']

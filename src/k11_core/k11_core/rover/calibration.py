@@ -71,9 +71,9 @@ def friction_drive(p: RoverParameters, speed: float, robust: bool, H: float = 0.
     fault = FaultInjection.checked('motor_friction:BL', factor, FAULT_T)
     sim = _sim(p, soc, H, h, [fault])
     sim.run(straight_command(p, 0.5), FAULT_T)
-    mu = np.full(4, p.axle_viscous_friction_nms)
-    mu[2] *= factor
-    cmd = straight_command(p, speed, mu, robust)
+    factors = np.ones(4)
+    factors[2] = factor
+    cmd = straight_command(p, speed, factors, robust)
     # driven on past EOD (until the BMS opens) so that an over-temperature that would
     # follow the EOD is still seen
     res = sim.run(cmd, horizon_s, stop_on=['bms_cutoff'], trace=['winding_temp_BL'],
@@ -135,12 +135,11 @@ def fig8(p: RoverParameters, H: float = 0.05, h: float = 0.01) -> Dict[str, floa
     nom = straight_eod(p, 0.5, soc=FIG8_SOC, H=H, h=h)
     out['fig8_eod_s'] = nom['eod_s']
     out['fig8_nominal_current_a'] = nom['mean_bus_current_a']
-    mu = np.full(4, p.axle_viscous_friction_nms)
-    mu[2] *= 10.0
+    factors = np.array([1.0, 1.0, 10.0, 1.0])
     for robust, tag in ((False, 'prop'), (True, 'robust')):
         fault = FaultInjection.checked('motor_friction:BL', 10.0, 0.0)
         sim = _sim(p, FIG8_SOC, H, h, [fault])
-        res = sim.run(straight_command(p, 0.5, mu, robust), 40000.0, stop_on=['battery_eod'],
+        res = sim.run(straight_command(p, 0.5, factors, robust), 40000.0, stop_on=['battery_eod'],
                       trace=['bus_current'], trace_every=max(1, int(round(10.0 / H))))
         out[f'fig8_{tag}_eod_s'] = _first(sim, 'battery_eod')
         out[f'fig8_{tag}_current_a'] = float(np.mean(res.trace['bus_current']))

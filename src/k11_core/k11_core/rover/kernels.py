@@ -56,9 +56,12 @@ from .layout import (
     E_MODE,
     E_MUF,
     E_RFAC,
+    E_TF0,
     EV_BMS,
     EV_EOD,
     EV_EOD_CELL,
+    EV_EOD_REST,
+    EV_EOD_SOC,
     EV_OT,
     F_HEALTHY,
     F_KIND,
@@ -109,12 +112,15 @@ from .layout import (
     P_D,
     P_EPS,
     P_ETA,
+    P_FSHARE,
+    P_FWREF,
     P_HA,
     P_HAC,
     P_HCP,
     P_HCS,
     P_HD,
     P_ILIM,
+    P_ISUP,
     P_J,
     P_JM,
     P_JT,
@@ -198,6 +204,8 @@ from .layout import (
     WK_DELTA,
     WK_DSGN,
     WK_G,
+    WK_ILN,
+    WK_ILP,
     WK_OMEGA,
     WK_POWERED,
     WK_SAT,
@@ -232,11 +240,21 @@ def fault_value(ft, j, t):
 
 
 @njit
+def axle_friction_terms(tf0, muf, share, w_ref, m):
+    """(tau_c in N m, mu_v in N m s/rad) of an axle whose friction factor is m (the
+    motor_friction magnitude; 1 = healthy): the fault adds (m - 1) x the healthy axle
+    torque at the reference speed w_ref, a share of it speed-independent (Coulomb) and
+    the rest viscous, so that the axle torque at w_ref is m x the healthy one."""
+    added = (m - 1.0) * (tf0 + muf * w_ref)
+    return tf0 + share * added, muf + (1.0 - share) * added / w_ref
+
+
+@njit
 def eval_faults(ft, t, pv, eff):
     """Effective (fault-modified) parameters at time t (paper 4.2: faults are parameter
     changes)."""
     for w in range(NW):
-        eff[E_MUF + w] = pv[P_MUF]
+        eff[E_MUF + w] = 1.0          # friction factor m until the terms are formed below
         eff[E_ETA + w] = pv[P_ETA]
         eff[E_MODE + w] = 0.0
     for c in range(NC):
@@ -273,6 +291,11 @@ def eval_faults(ft, t, pv, eff):
                 eff[E_MODE + tgt] = 2.0
         elif kind == K_FRICTION:
             eff[E_MUF + tgt] *= val
+    for w in range(NW):
+        tc, mv = axle_friction_terms(pv[P_TF0], pv[P_MUF], pv[P_FSHARE], pv[P_FWREF],
+                                     eff[E_MUF + w])
+        eff[E_TF0 + w] = tc
+        eff[E_MUF + w] = mv
 
 
 @njit
@@ -301,6 +324,20 @@ def apply_slow_faults(x, pv, ft, eff, t0, H):
 
 
 # -------------------------------------------------------------------- battery
+@njit
+def cell_soc_and_rest_voltage(x, pv, c):
+    """(SOC of eq. 14, rest voltage q_b / C_b of eq. 16) of cell c: the voltage it settles
+    to with no current once the R-C pairs have discharged."""
+    f = x[S_CAPF + c]
+    cmax = f * pv[P_CMAX]
+    qb = x[S_QB + c]
+    soc = (cmax - f * pv[P_QMAX] + qb) / cmax
+    cb = f * (((pv[P_CB0] * soc + pv[P_CB1]) * soc + pv[P_CB2]) * soc + pv[P_CB3])
+    if cb < 1e-3:
+        cb = 1e-3
+    return soc, qb / cb
+
+
 @njit
 def cell_voltage(x, pv, eff, c):
     """Terminal voltage of cell c from its state (eqs. 14-20)."""
@@ -439,14 +476,14 @@ def mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led):
     kp = pv[P_KP]
     ki = pv[P_KI]
     kd = pv[P_KD]
-    tf0 = pv[P_TF0]
     trr0 = pv[P_TRR0]
-    t0 = tf0 + trr0
     krr = pv[P_KRR]
     eps = pv[P_EPS]
     m = pv[P_M]
     jz = pv[P_J]
     ilim = pv[P_ILIM]
+    isup = pv[P_ISUP]
+    p_q = pv[P_PQ]
     v_o = x[S_V]
     om_o = x[S_OM]
     # wk: the WK_* blocks of layout (alpha, beta, delta, c0, c1, V0, G, u, sat, powered,
@@ -464,6 +501,22 @@ def mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led):
         u = wk[WK_U + w]
         wk[WK_V0 + w] = kp * u + ki * (x[S_EI + w] + h * u) + kd * ow / h
         wk[WK_G + w] = kp + ki * h + kd / h
+        # Winding current limits: the controller's own (ilim) and its supply limit,
+        # i_bw V_B = V_w i_w / eta + P_q <= I_sup V_B, with V_w = (L/h + R) i - L i_old/h
+        # + k_w omega (omega at the sub-step start): the roots of a i^2 + b i = P_max.
+        ilp = ilim
+        iln = ilim
+        if powered and isup < 1e300:
+            p_max = eff[E_ETA + w] * (vmax * isup - p_q)
+            if p_max < 0.0:
+                p_max = 0.0
+            a_e = ind / h + res
+            b_e = kw * ow - ind * x[S_I + w] / h
+            root = math.sqrt(b_e * b_e + 4.0 * a_e * p_max)
+            ilp = min(ilim, (root - b_e) / (2.0 * a_e))
+            iln = min(ilim, (root + b_e) / (2.0 * a_e))
+        wk[WK_ILP + w] = ilp
+        wk[WK_ILN + w] = iln
     sgn_side = (1.0, -1.0, 1.0, -1.0)
     v = v_o
     om = om_o
@@ -489,7 +542,7 @@ def mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led):
                     c0 = (ind * x[S_I + w] / h + v0) / den_e
                     c1 = kw / den_e
                 else:                                   # controller current limit
-                    c0 = 0.5 * sat * ilim
+                    c0 = wk[WK_ILP + w] if sat > 0.0 else -wk[WK_ILN + w]
                     c1 = 0.0
             else:
                 c0 = 0.0
@@ -497,6 +550,7 @@ def mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led):
             wk[WK_C0 + w] = c0
             wk[WK_C1 + w] = c1
             cv = eff[E_MUF + w] + krr
+            t0 = eff[E_TF0 + w] + trr0
             den = jm / h + kt * c1 + t0 * wk[WK_DSGN + w] + cv + mus * r * r
             al = (jm * ow / h + kt * c0 - t0 * (wk[WK_SGN + w] - wk[WK_DSGN + w] * ow)) / den
             be = r * mus / den
@@ -526,11 +580,17 @@ def mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led):
             ow_new = wk[WK_ALPHA + w] + wk[WK_BETA + w] * v + wk[WK_DELTA + w] * om
             wk[WK_OMEGA + w] = ow_new
             sat = wk[WK_SAT + w]
-            if wk[WK_POWERED + w] > 0.5 and abs(sat) != 1.0:
+            if wk[WK_POWERED + w] > 0.5 and abs(sat) == 1.0:
+                # voltage-saturated: the current may still pass a limit
+                i_try = wk[WK_C0 + w] - wk[WK_C1 + w] * ow_new
+                if i_try > wk[WK_ILP + w] or i_try < -wk[WK_ILN + w]:
+                    wk[WK_SAT + w] = 2.0 if i_try > 0.0 else -2.0
+                    changed = True
+            elif wk[WK_POWERED + w] > 0.5:
                 i_try = wk[WK_C0 + w] - wk[WK_C1 + w] * ow_new
                 if sat == 0.0:
                     volt = wk[WK_V0 + w] - wk[WK_G + w] * ow_new
-                    if abs(i_try) > ilim:
+                    if i_try > wk[WK_ILP + w] or i_try < -wk[WK_ILN + w]:
                         wk[WK_SAT + w] = 2.0 if i_try > 0.0 else -2.0
                         changed = True
                         continue
@@ -578,13 +638,9 @@ def mech_substep(x, pv, eff, cmd, h, vmax, powered_bus, ein, wk, led):
         led[L_CTRL] += (p_in - p_el) * h
         led[L_CU] += i_new * i_new * res * h
         led[L_GEAR] += (kw - kt) * i_new * ow * h
-        ts = t0 * (wk[WK_SGN + w] + wk[WK_DSGN + w] * (ow - ow_o))   # linearised smooth sign
-        if t0 > 0.0:
-            led[L_AXLE] += (tf0 / t0 * ts + eff[E_MUF + w] * ow) * ow * h
-            led[L_ROLL] += (trr0 / t0 * ts + krr * ow) * ow * h
-        else:
-            led[L_AXLE] += eff[E_MUF + w] * ow * ow * h
-            led[L_ROLL] += krr * ow * ow * h
+        sg = wk[WK_SGN + w] + wk[WK_DSGN + w] * (ow - ow_o)          # linearised smooth sign
+        led[L_AXLE] += (eff[E_TF0 + w] * sg + eff[E_MUF + w] * ow) * ow * h
+        led[L_ROLL] += (trr0 * sg + krr * ow) * ow * h
         fs = mus * (r * ow - v)                                      # eq. 1
         led[L_SLIP] += fs * (r * ow - v + sgn_side[w] * cd * om) * h
         rot -= sgn_side[w] * r * mugr * cd * om * ow
@@ -634,6 +690,9 @@ def check_events(x, pv, ev, wk, t0, H):
             frac = (v_prev - veod) / (v_prev - vmin)
         ev[EV_EOD] = t0 + frac * H
         ev[EV_EOD_CELL] = cmin
+        soc, rest = cell_soc_and_rest_voltage(x, pv, cmin)
+        ev[EV_EOD_SOC] = soc
+        ev[EV_EOD_REST] = rest
     tlim = pv[P_TLIM]
     for w in range(NW):
         td = x[S_TD + w]

@@ -112,7 +112,8 @@ _PV_FIELDS = (
     'cell_cs_f', 'cell_rcp0_ohm', 'cell_rcp1_ohm', 'cell_rcp2', 'cell_ccp_f', 'cell_rp_ohm',
     'cell_heat_capacity_j_k', 'cell_to_ambient_w_k', 'cell_hcp', 'cell_hcs', 'cell_eod_voltage_v',
     'string_resistance_ohm', 'bms_cutoff_voltage_v', 'controller_current_limit_a',
-    'bms_cutoff_delay_s',
+    'bms_cutoff_delay_s', 'friction_fault_coulomb_share', 'friction_fault_reference_speed_rad_s',
+    'controller_supply_current_limit_a',
 )
 PV_INDEX = {name: k for k, name in enumerate(_PV_FIELDS)}
 P_M, P_J, P_RW, P_JM, P_MUS, P_MUGR, P_TF0, P_MUF, P_TRR0, P_KRR, P_EPS = range(11)
@@ -120,9 +121,10 @@ P_KT, P_KW, P_R, P_L, P_ETA, P_PQ, P_KP, P_KI, P_KD = range(11, 20)
 P_CD, P_HD, P_CS, P_HA, P_TA, P_TLIM = range(20, 26)
 (P_QMAX, P_CMAX, P_CB0, P_CB1, P_CB2, P_CB3, P_RS, P_CSF, P_RCP0, P_RCP1, P_RCP2, P_CCP, P_RP,
  P_JT, P_HAC, P_HCP, P_HCS, P_VEOD, P_RSTR, P_BMS, P_ILIM, P_BMSDLY) = range(26, 48)
-P_D = 48      # derived: half diagonal d
-P_COSG = 49   # derived: cos(gamma)
-NPV = 50
+P_FSHARE, P_FWREF, P_ISUP = range(48, 51)
+P_D = 51      # derived: half diagonal d
+P_COSG = 52   # derived: cos(gamma)
+NPV = 53
 assert len(_PV_FIELDS) == P_D
 
 
@@ -237,10 +239,11 @@ assert set(KIND_CODE) == {m for m, fm in FAULT_MODES.items() if fm.kind is Fault
 F_KIND, F_TGT, F_MAG, F_ON, F_PROG, F_RATE, F_HEALTHY = range(7)
 NFC = 7
 # Effective (fault-modified) parameters evaluated each battery step
-E_MUF = 0            # 4 viscous friction
+E_MUF = 0            # 4 axle viscous friction mu_f, N m s/rad
 E_ETA = 4            # 4 controller efficiency
 E_MODE = 8           # 4 controller mode: 0 normal, 1 disabled, 2 zero command
-E_CAPF = 12          # 24 capacity factor (1 - fade)
+E_TF0 = 12           # 4 axle Coulomb friction tau_f0, N m
+E_CAPF = 16          # 24 capacity factor (1 - fade)
 E_RFAC = E_CAPF + NC  # 24 resistance factor (1 + fade)
 E_IPL = E_RFAC + NC  # parasitic current source, A
 E_GPL = E_IPL + 1    # rheostat conductance, S
@@ -283,7 +286,8 @@ L_BATT, L_STR, L_PAR, L_CTRL, L_CU, L_GEAR, L_AXLE, L_ROLL, L_SLIP, L_ROT = rang
 NL = len(LEDGER_NAMES)
 # Event record: first crossing times (NaN until it happens) + the cell index of EOD
 EV_EOD, EV_EOD_CELL, EV_OT, EV_BMS = 0, 1, 2, 6
-NEV = 7
+EV_EOD_SOC, EV_EOD_REST = 7, 8   # the EOD cell's SOC and rest voltage q_b / C_b at the crossing
+NEV = 9
 EVENT_NAMES = ('battery_eod',) + tuple(f'winding_overtemp:{w}' for w in WHEELS)
 
 
@@ -315,8 +319,10 @@ WK_OMEGA = WK_DSGN + NW     # 4 omega_w,new of the current saturation pass
 # check_events interpolates the crossing time:
 WK_TD0 = WK_OMEGA + NW      # 4 winding temperatures, degC
 WK_VMIN0 = WK_TD0 + NW      # 1 lowest cell terminal voltage, V
-NWK = 64                    # size of wk
-assert WK_VMIN0 < NWK
+WK_ILP = WK_VMIN0 + 1       # 4 winding current limit for i > 0 this sub-step, A
+WK_ILN = WK_ILP + NW        # 4 the same for i < 0 (magnitude), A
+NWK = 80                    # size of wk
+assert WK_ILN + NW <= NWK
 
 # bk, one battery step (battery_step): per cell c, computed before the bus solve and
 # used by the exact update after it (the R_cp-C_cp and R_s-C_s pairs, eqs. 23-27).

@@ -19,11 +19,28 @@ from .params import RoverParameters
 
 @dataclass(frozen=True)
 class EolEvent:
-    """An end-of-life constraint violated for the first time (eqs. 41-45)."""
+    """An end-of-life constraint violated for the first time (eqs. 41-45).
+
+    For ``battery_eod`` (any cell below V- = 3.0 V, eq. 41, whatever the cause) the
+    event also says why the voltage got there: ``cell_soc`` and ``cell_rest_voltage_v``
+    (q_b / C_b, the voltage the cell settles to at rest) of that cell at the crossing,
+    and ``cause``: 'charge' when the cell is nearly empty (SOC below
+    ``EOD_SAG_MIN_SOC``), 'sag' when it still holds charge and a heavy load pulled its
+    terminal voltage down through R_s + R_cp (it recovers when the load drops). See
+    ``src/k11_core/README.md`` "End of discharge". NaN / '' for the other events.
+    """
 
     name: str        # 'battery_eod', 'winding_overtemp:BL', 'bms_cutoff'
     t_s: float       # simulation time of the first step end at which it held
     detail: str = ''
+    cell_soc: float = math.nan
+    cell_rest_voltage_v: float = math.nan
+    cause: str = ''
+
+
+EOD_SAG_MIN_SOC = 0.2
+"""An EOD with the cell's SOC at or above this is a voltage-sag EOD (``cause`` 'sag').
+Every discharge of the calibration drives ends below 0.03 (README "End of discharge")."""
 
 
 @dataclass
@@ -91,7 +108,11 @@ def events_from_record(ev: np.ndarray) -> List[EolEvent]:
     out: List[EolEvent] = []
     if not math.isnan(ev[LY.EV_EOD]):
         c = int(ev[LY.EV_EOD_CELL])
-        out.append(EolEvent('battery_eod', float(ev[LY.EV_EOD]), f'cell_{c + 1:02d} below V-'))
+        soc, rest = float(ev[LY.EV_EOD_SOC]), float(ev[LY.EV_EOD_REST])
+        cause = 'sag' if soc >= EOD_SAG_MIN_SOC else 'charge'
+        out.append(EolEvent('battery_eod', float(ev[LY.EV_EOD]),
+                            f'cell_{c + 1:02d} below V- ({cause}: SOC {100.0 * soc:.1f} %, '
+                            f'rest voltage {rest:.3f} V)', soc, rest, cause))
     for k, w in enumerate(WHEELS):
         if not math.isnan(ev[LY.EV_OT + k]):
             out.append(EolEvent(f'winding_overtemp:{w}', float(ev[LY.EV_OT + k]),

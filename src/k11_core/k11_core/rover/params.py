@@ -25,16 +25,17 @@ POS, NONNEG, FRAC, UNIT, ANY, POSINT, ANGLE = 'pos', 'nonneg', 'frac', 'unit', '
 
 # --- CALIBRATED (written by tools/calibrate.py; edit by re-running it) ---
 CALIBRATED: Dict[str, float] = {
-    'motor_torque_constant_nm_a': 1.2,
-    'axle_viscous_friction_nms': 0.432946,
-    'slip_friction_n_s_m': 108.836,
-    'controller_quiescent_power_w': 0.01,
-    'nominal_initial_soc': 0.638139,
-    'surface_heat_capacity_j_k': 2558.63,
-    'surface_to_ambient_w_k': 1.22659,
-    'winding_to_surface_w_k': 5.77844,
-    'motor_back_emf_v_s_rad': 1.2,
-    'rotational_friction_n_s_m': 108.836,
+    'motor_torque_constant_nm_a': 1.7822,
+    'axle_viscous_friction_nms': 0.41034,
+    'slip_friction_n_s_m': 119.067,
+    'controller_quiescent_power_w': 0.671042,
+    'nominal_initial_soc': 0.576844,
+    'friction_fault_coulomb_share': 0.576222,
+    'surface_heat_capacity_j_k': 1065.23,
+    'surface_to_ambient_w_k': 1.06743,
+    'winding_to_surface_w_k': 2.43859,
+    'motor_back_emf_v_s_rad': 1.7822,
+    'rotational_friction_n_s_m': 119.067,
 }
 # --- END CALIBRATED ---
 
@@ -81,6 +82,17 @@ class RoverParameters:
     axle_viscous_friction_nms: float = _p(_c('axle_viscous_friction_nms', 0.6), 'N m s/rad', POS, 'body',
                                           'mu_f of eqs. 3-6 (calibrated): gearhead churning and bearing '
                                           'viscous loss. The fault motor_friction multiplies it.')
+    friction_fault_coulomb_share: float = _p(_c('friction_fault_coulomb_share', 0.5), '-', UNIT, 'body',
+                                             'Share of the torque a motor_friction fault adds, at the '
+                                             'reference speed, that is speed-independent (Coulomb); the '
+                                             'rest is viscous. The paper injects friction with a '
+                                             'mechanical brake (3.3.5): pad on drum is dry friction, '
+                                             'churning of its grease and the loaded bearings viscous '
+                                             '(calibrated: the 8.2 rows need about half).')
+    friction_fault_reference_speed_rad_s: float = _p(2.5, 'rad/s', POS, 'body',
+                                                     'omega_ref at which a motor_friction factor m '
+                                                     'means m x the healthy axle torque: 0.5 m/s '
+                                                     "(the paper's cruise speed of 8.2) / r_w.")
     rolling_static_torque_nm: float = _p(0.3, 'N m', NONNEG, 'body',
                                          'tau_rr0: rolling resistance coefficient 0.005 on a hard, smooth '
                                          'surface x m g / 4 x r_w.')
@@ -110,6 +122,14 @@ class RoverParameters:
     controller_current_limit_a: float = _p(15.0, 'A', POS, 'motor',
                                            'Winding current limit of the motion controller (250 W, '
                                            '48 V: ~5 A continuous, 15 A peak).')
+    controller_supply_current_limit_a: float = _p(3.0, 'A', POS, 'motor',
+                                                  'Battery-side current limit of each motion '
+                                                  'controller (its supply current limit): 4 x 3 A = '
+                                                  '12 A pack, 6 A per cell of the 2P strings (2.7 C; '
+                                                  'an 18650 power cell is rated 10 A continuous). '
+                                                  'Under it a cell at 60 % SOC stays above 3.1 V '
+                                                  'for a minute at full demand; 2.5x the 0.5 m/s '
+                                                  'friction-fault wheel, so no 8.2 figure is cut.')
     pid_p_v_s_rad: float = _p(4.0, 'V s/rad', NONNEG, 'motor',
                               'P: wheel speed loop, closed-loop time constant ~20 ms with the wheel alone.')
     pid_i_v_rad: float = _p(20.0, 'V/rad', NONNEG, 'motor', 'I: integral time P/I = 0.2 s.')

@@ -47,6 +47,7 @@ from ..faults import (
     UnknownFaultError,
     check_stacking,
 )
+from .friction import AxleFriction
 from .model import stop_mask
 from .params import RoverParameters
 
@@ -85,33 +86,40 @@ class Scenario:
         """Reference straight-line command at time t_s (friction-robust weights use the
         friction multipliers in force at t_s)."""
         speed = self.cruise_speed_m_s if speed_m_s is None else speed_m_s
-        mu = friction_in_force(self.parameters, self.faults, t_s)
-        return straight_command(self.parameters, speed, mu, self.locomotion == 'friction_robust')
+        factors = friction_in_force(self.parameters, self.faults, t_s)
+        return straight_command(self.parameters, speed, factors,
+                                self.locomotion == 'friction_robust')
 
 
 def friction_in_force(p: RoverParameters, faults: Sequence[FaultInjection],
                       t_s: float) -> np.ndarray:
-    """Axle viscous friction mu_f of each wheel at t_s (N m s/rad)."""
-    mu = np.full(4, p.axle_viscous_friction_nms)
+    """Friction factor m of each wheel at t_s (catalogue motor_friction; 1 = healthy)."""
+    m = np.ones(4)
     for f in faults:
         fid = f.parsed
         if fid.mode.mode == 'motor_friction':
             v = f.value_at(t_s)
             if v is not None:
-                mu[fid.wheel_index] *= v
-    return mu
+                m[fid.wheel_index] *= v
+    return m
 
 
-def straight_command(p: RoverParameters, speed_m_s: float, mu_f=None,
+def straight_command(p: RoverParameters, speed_m_s: float, friction_factors=None,
                      friction_robust: bool = False) -> np.ndarray:
     """All wheels at u_v / r_w (eqs. 46-51 with e_theta = 0); with ``friction_robust`` the
-    front/back wheels of each side are reweighted by eqs. 52-55 (side mean kept)."""
+    front/back wheels of each side are reweighted by eqs. 52-55 (side mean kept), with the
+    axle friction of each wheel (``friction_factors``: factor m per wheel, default 1) as the
+    locomotion controller sees it (``lc.friction_coefficients``)."""
     u = speed_m_s / p.wheel_radius_m
     cmd = np.full(4, u)
     if friction_robust:
         # Eqs. 52-55 as the locomotion controller computes them (one definition).
-        from ..lc.controllers import differential_factors
-        mu = np.full(4, p.axle_viscous_friction_nms) if mu_f is None else np.asarray(mu_f, float)
+        from ..faults import WHEELS
+        from ..lc.controllers import differential_factors, friction_coefficients
+        factors = np.ones(4) if friction_factors is None else np.asarray(friction_factors, float)
+        mu = friction_coefficients(AxleFriction.from_rover_parameters(p),
+                                   {w: float(m) for w, m in zip(WHEELS, factors) if m != 1.0},
+                                   u)
         cmd = u * differential_factors(mu)
     return cmd
 

@@ -1,7 +1,8 @@
 name: motor_friction_bl
 description: >-
-  Back-left motor friction fault (paper 8.2): axle viscous friction mu_f x10, abrupt at
-  50 s. With the proportional LC at 0.5 m/s the BL winding passes 70 degC about 1423 s
+  Back-left motor friction fault (paper 8.2): friction factor x10 (the axle torque at
+  0.5 m/s ten times the healthy one, the added part partly Coulomb: fault catalogue),
+  abrupt at 50 s. With the proportional LC at 0.5 m/s the BL winding passes 70 degC about 1423 s
   after the fault (paper); the scenario runs until that or the battery EOD.
 seed: 1
 duration_s: 18000.0
