@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Performance and accuracy benchmark of the K11 model (figures for the README).
 
-    python3 benchmarks/bench_sim.py [--quick] [--no-progpy] [--json out.json]
+    python3 benchmarks/bench_sim.py [--quick] [--no-progpy] [--repeat 3] [--json out.json]
 
 1. numba compile: cold (empty cache, a subprocess) and warm (cached) first call;
 2. full nominal mission (~4.5 h simulated, 20 Hz sensors generated) wall time, and
@@ -157,34 +157,69 @@ def progpy_ratio(dt=1.0, current=2.0):
     return out
 
 
+def _range(values, fmt='{:.3g}'):
+    lo, hi = min(values), max(values)
+    return fmt.format(lo) if lo == hi else f'{fmt.format(lo)}-{fmt.format(hi)}'
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--quick', action='store_true', help='skip the fine-step reference')
     ap.add_argument('--no-progpy', action='store_true')
+    ap.add_argument('--repeat', type=int, default=3,
+                    help='timed parts run this many times; the summary gives min-max')
     ap.add_argument('--json', default='')
     a = ap.parse_args()
-    res = {'compile': compile_times()}
+    n = max(1, a.repeat)
+    res = {'compile': [compile_times() for _ in range(min(n, 2))]}
     print('compile', res['compile'], flush=True)
-    res['mission'] = mission()
+    res['mission'] = [mission() for _ in range(n)]
     print('mission', res['mission'], flush=True)
-    res['mission_no_sensors'] = mission(sensors=False)
+    res['mission_no_sensors'] = [mission(sensors=False) for _ in range(n)]
     print('mission without sensors', res['mission_no_sensors'], flush=True)
     if not a.quick:
         ref = mission(0.01, 0.001, sensors=False)
+        m0 = res['mission'][0]
         res['reference'] = ref
-        res['deviation'] = {'eod_s': res['mission']['eod_s'] - ref['eod_s'],
-                            'eod_rel': res['mission']['eod_s'] / ref['eod_s'] - 1.0,
-                            'final_soc': res['mission']['final_soc_min'] - ref['final_soc_min']}
+        res['deviation'] = {'eod_s': m0['eod_s'] - ref['eod_s'],
+                            'eod_rel': m0['eod_s'] / ref['eod_s'] - 1.0,
+                            'final_soc': m0['final_soc_min'] - ref['final_soc_min']}
         print('reference (0.01 s / 0.001 s)', ref, '\ndeviation', res['deviation'], flush=True)
-    res['per_call'] = per_call()
+    res['per_call'] = [per_call() for _ in range(n)]
     print('per call', res['per_call'], flush=True)
-    res['batch'] = batch()
+    res['batch'] = [batch() for _ in range(n)]
     print('batch', res['batch'], flush=True)
     res['batch_accuracy'] = batch_accuracy()
     print('batch accuracy', res['batch_accuracy'], flush=True)
     if not a.no_progpy:
-        res['progpy'] = {f'dt_{dt}': progpy_ratio(dt) for dt in (1.0, 0.1)}
+        res['progpy'] = {f'dt_{dt}': [progpy_ratio(dt) for _ in range(n)] for dt in (1.0, 0.1)}
         print('progpy', res['progpy'], flush=True)
+    mis = res['mission']
+
+    def first(kind):
+        return [c[kind]['import_s'] + c[kind]['first_call_s'] for c in res['compile']]
+
+    rtf = [m['realtime_factor'] for m in mis]
+    lines = [
+        f'summary over {n} runs (min-max), one core:',
+        f"  numba compile, empty cache (import + first use): {_range(first('cold'))} s; "
+        f"from the cache {_range(first('warm'))} s",
+        f"  full nominal mission with sensors ({mis[0]['eod_s']:.0f} s simulated, "
+        f"{mis[0]['sensor_samples']} samples): {_range([m['wall_s'] for m in mis])} s wall, "
+        f"{_range(rtf, '{:.0f}')}x real time "
+        f"({'meets' if min(rtf) >= 3000 else 'MISSES'} the 3000x goal)",
+        f"  without sensors: {_range([m['wall_s'] for m in res['mission_no_sensors']])} s",
+        f"  sim.step(0.05) + sim.sensors(): "
+        f"{_range([c['step_plus_sensors_us'] for c in res['per_call']], '{:.0f}')} us "
+        f"(step {_range([c['step_us'] for c in res['per_call']], '{:.0f}')} us)",
+        f"  BatchSimulator 256 rovers x 1 h: {_range([b['wall_s'] for b in res['batch']])} s",
+    ]
+    if not a.no_progpy:
+        for key, runs in res['progpy'].items():
+            if runs and 'speedup' in runs[0]:
+                lines.append(f"  one cell to EOD vs progpy simulate_to_threshold, {key}: "
+                             f"{_range([r['speedup'] for r in runs], '{:.0f}')}x faster")
+    print('\n'.join(lines), flush=True)
     if a.json:
         with open(a.json, 'w') as fh:
             json.dump(res, fh, indent=1)
