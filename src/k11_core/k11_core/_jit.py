@@ -6,28 +6,86 @@ importable; otherwise the same functions run as plain Python (slow, correct).
 numba keys a function's cache on its own source file only, so a kernel whose
 constants or callees live in another file (``rover.layout``, ``rover.kernels``)
 would load a stale compilation after that file changed. The cache therefore lives
-in a directory named by a digest of every source file of this package
-(``__pycache__/numba-<digest>`` beside it, or under ``NUMBA_CACHE_DIR`` when that
-is set): any change starts a fresh cache.
+in a directory named by a digest of the kernel files and every module of this
+package they import, transitively (``__pycache__/numba-<digest>`` beside it, or
+under ``NUMBA_CACHE_DIR`` when that is set): a change to any of them starts a fresh
+cache; other modules can change without a recompile.
 """
+import ast
 import hashlib
 import os
+import re
 import shutil
 import tempfile
 
 _HERE = os.path.dirname(os.path.abspath(__file__))
+_KERNEL_MARK = re.compile(r'^\s*@\s*(\w+\.)?njit\b', re.M)
+
+
+def _module_file(parts):
+    base = os.path.join(_HERE, *parts)
+    for path in (base + '.py', os.path.join(base, '__init__.py')):
+        if os.path.isfile(path):
+            return path
+    return None
+
+
+def _local_imports(path):
+    """The files of this package that ``path`` imports (relative imports and
+    ``k11_core.`` ones)."""
+    rel = os.path.relpath(os.path.dirname(path), _HERE)
+    here = [] if rel == '.' else rel.split(os.sep)
+    with open(path, 'rb') as fh:
+        tree = ast.parse(fh.read())
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                pkg = here[:len(here) - (node.level - 1)] if node.level > 1 else list(here)
+            elif node.module and node.module.split('.')[0] == 'k11_core':
+                pkg = []
+            else:
+                continue
+            mod = (node.module or '').split('.')
+            if not node.level:
+                mod = mod[1:]
+            parts = pkg + [m for m in mod if m]
+            # `from . import kernels` names a module; the package __init__ is not a source
+            candidates = ([parts] if node.module else []) + [parts + [a.name] for a in node.names]
+            found += [p for p in map(_module_file, candidates) if p]
+    return found
+
+
+def _kernel_sources():
+    """Every file with compiled kernels, and what they import from this package,
+    transitively (constants such as rover.layout's are baked into the kernels)."""
+    todo = []
+    for root, dirs, files in os.walk(_HERE):
+        dirs[:] = sorted(d for d in dirs if d != '__pycache__')
+        for name in sorted(files):
+            path = os.path.join(root, name)
+            if name.endswith('.py'):
+                with open(path, encoding='utf-8') as fh:
+                    if _KERNEL_MARK.search(fh.read()):
+                        todo.append(path)
+    seen = {os.path.abspath(__file__)}
+    while todo:
+        path = todo.pop()
+        if path in seen:
+            continue
+        seen.add(path)
+        todo += _local_imports(path)
+    return sorted(seen)
 
 
 def _source_digest() -> str:
     h = hashlib.sha1()
-    for root, dirs, files in os.walk(_HERE):
-        dirs[:] = sorted(d for d in dirs if d != '__pycache__')
-        for name in sorted(files):
-            if name.endswith('.py'):
-                path = os.path.join(root, name)
-                h.update(os.path.relpath(path, _HERE).encode())
-                with open(path, 'rb') as fh:
-                    h.update(fh.read())
+    for path in _kernel_sources():
+        if os.path.commonpath([path, _HERE]) != _HERE:
+            continue
+        h.update(os.path.relpath(path, _HERE).encode())
+        with open(path, 'rb') as fh:
+            h.update(fh.read())
     return h.hexdigest()[:16]
 
 

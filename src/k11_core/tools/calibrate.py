@@ -295,9 +295,10 @@ def main() -> int:
     print(f'evaluation at 0.05 s / 0.01 s: {time.time() - t:.1f} s', file=sys.stderr)
     for k in list(FREE) + list(TIED):
         print(f'{k} = {getattr(p, k):.6g}')
-    extra = (f"\nNot a calibration row: Fig. 8 (one cell from 22 % SOC to 3.0 V, target 1800 s) "
-             f"takes {a['fig8_eod_s']:.0f} s under the nominal 0.5 m/s mission load; under other "
-             f"loads: BL friction x10 at 0.5 m/s with the proportional LC ({a['fig8_prop_current_a']:.2f} A pack) "
+    extra = ('\nNot a calibration row: Fig. 8 (one cell from 22 % SOC to 3.0 V, target '
+             f"1800 s) takes {a['fig8_eod_s']:.0f} s under the nominal 0.5 m/s mission load; "
+             'under other loads: BL friction x10 at 0.5 m/s with the proportional LC '
+             f"({a['fig8_prop_current_a']:.2f} A pack) "
              f"{a['fig8_prop_eod_s']:.0f} s; with the friction-robust LC "
              f"({a['fig8_robust_current_a']:.2f} A) {a['fig8_robust_eod_s']:.0f} s. A cell "
              f"reaches 3.0 V at 1800 s from 22 % SOC at a constant "

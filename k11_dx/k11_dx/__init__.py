@@ -1,0 +1,1 @@
+"""K11 diagnosers (paper 7.1): ROS-free cores (``core``), thin nodes."""
