@@ -21,7 +21,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'qed_node = k11_dx.dx_node:qed_main',
+            'qed_node = k11_dx.dx_node:main',
+            'mmae_node = k11_dx.dx_node:mmae_main',
+            'oracle_node = k11_dx.oracle_node:main',
         ],
     },
 )

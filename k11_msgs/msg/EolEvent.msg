@@ -2,4 +2,4 @@
 
 string event      # "battery_eod" or "winding_overtemp:<wheel>"
 float64 time_s    # s, simulation time of the first violation
-string detail     # e.g. "cell 07 at 2.999 V"
+string detail     # e.g. "cell_07 below V- (charge: SOC 0.4 %, rest voltage 3.104 V)": battery_eod says whether charge or voltage sag (SOC >= 20 %) caused it
