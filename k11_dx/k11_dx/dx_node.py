@@ -168,7 +168,7 @@ class DxNode(Node):
         level, text = self.core.health()
         state = self.core.state()
         if self.samples == 0:
-            level, text = DiagnosticStatus.STALE, 'no sensor samples yet'
+            level, text = 3, 'no sensor samples yet'
         status = DiagnosticStatus(level=_LEVELS[min(max(int(level), 0), 3)],
                                   name=f'k11_dx/{self.diagnoser}', hardware_id='k11',
                                   message=f'{STATUS_NAMES[state.status]}: {text}')

@@ -1,0 +1,98 @@
+"""Every threshold of the MMAE diagnoser, with its reason (SI units)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class MmaeConfig:
+    """Tuning of ``MmaeDiagnoser``; defaults tuned for zero false alarms on nominal
+    reference-mission runs with the simulator's sensor noise (k11_dx/docs/MMAE.md)."""
+
+    # --- posterior bookkeeping (every bank) ---
+    log_weight_floor: float = -18.0
+    """ln of the smallest weight a hypothesis keeps (e^-18 = 1.5e-8). It bounds how much
+    evidence a hypothesis must gather to come back (switching), like CUSUM's reset at 0:
+    18 nats is an average run length far beyond 10 h of 20 Hz samples under nominal."""
+    prior_fault_weight: float = 1e-6
+    """Initial weight of each fault hypothesis (nominal gets the rest)."""
+    unknown_inflation: float = 8.0
+    """kappa: 'unknown' explains the leader's innovation with covariance kappa^2 S. It
+    wins only when innovations stay beyond about sqrt(2 ln kappa) = 2 sigma."""
+    max_log_likelihood_step: float = 12.0
+    """Cap, nats, on how far one sample can move a hypothesis against the leader: one
+    outlier (a glitch, a model transient) cannot decide a diagnosis alone."""
+
+    # --- decisions (per bank) ---
+    detect_nominal_weight: float = 1e-3
+    """DETECTED when the nominal weight falls below this ..."""
+    isolate_weight: float = 0.95
+    """ISOLATED when one fault hypothesis (not 'unknown') holds at least this weight ..."""
+    confirm_s: float = 0.1
+    """... for this long (2 samples): no single-sample decisions."""
+    recover_nominal_weight: float = 0.99
+    """Back to NOMINAL when the nominal weight is above this ..."""
+    recover_s: float = 2.0
+    """... for this long."""
+    identify_rel_std: float = 0.02
+    """IDENTIFIED when the leader's magnitude std is at most this share of |magnitude|
+    (or below the mode's absolute floor just below)."""
+    identify_abs_std_current_a: float = 0.002
+    identify_abs_std_voltage_v: float = 0.002
+    identify_abs_std_factor: float = 0.05
+    publish_rel_change: float = 0.01
+    """A new state when an identified magnitude moved by more than this share."""
+
+    # --- power bank (bus current vs motor currents, pack voltage observer) ---
+    model_error_voltage_v: float = 0.0006
+    """Cell-voltage model error added to the pack-mean measurement noise: the observer's
+    sampled-data current (20 Hz average) vs the simulator's in-step current, V."""
+    input_current_noise_a: float = 0.02
+    """Noise of the summed motor currents that drive the cell observer (4 x 0.01 A)."""
+    residual_current_noise_a: float = 0.0285
+    """sigma of bus current - sum of motor currents (0.02 A bus, 4 x 0.01 A motors)."""
+    charge_process_std_c: float = 0.002
+    """Random walk of the observer's charge per sample, C: slow model drift."""
+    param_fast_std_a: float = 0.0015
+    """Random walk per sample of a current parameter while its hypothesis is not the
+    leader: it follows a new fault in about 1 s (sqrt(R/q) = 20 samples)."""
+    param_slow_std_a: float = 0.00005
+    """... and while it leads: a steady estimate (std ~1 mA) for identification."""
+    param_initial_std_a: float = 0.3
+    double_fault_min_a: float = 0.01
+    """A component of the parasitic+bias hypothesis is reported only when its estimate
+    is at least this and 3 sigma (parsimony: the nested single fault explains it else)."""
+    cell_gate_v: float = 0.03
+    """A cell further than this from its string's median is left out of the pack mean
+    (a biased sensor must not move the pack observer before the cell bank isolates it)."""
+    initial_charge_std_c: float = 20.0
+
+    # --- cell-sensor bank (each cell against its string's trusted mean) ---
+    cell_noise_v: float = 0.00205
+    """sigma of one cell reading about the string mean: 2 mV noise + 1 mV quantisation."""
+    cell_model_error_v: float = 0.0008
+    """Spread between cells the string mean does not capture (string split), V."""
+    cell_bias_fast_std_v: float = 0.002
+    cell_bias_slow_std_v: float = 0.00002
+    cell_bias_initial_std_v: float = 0.5
+
+    # --- wheel bank (torque balance of each wheel, body speed and yaw rate in state) ---
+    wheel_model_error_nm: float = 0.12
+    """Torque-balance error per wheel with healthy axles (sampled-data PI transients)."""
+    wheel_accel_error_nm_per_rad_s2: float = 0.03
+    """Extra error per rad/s^2 of wheel acceleration (in-step transients)."""
+    body_speed_process_std_m_s: float = 0.03
+    """Random walk of the body speed per sample (0.6 m/s^2 of acceleration)."""
+    yaw_rate_process_std_rad_s: float = 0.05
+    friction_fast_std: float = 0.3
+    """Random walk per sample of (m - 1) while not leading: follows a new fault in < 1 s."""
+    friction_slow_std: float = 0.002
+    friction_initial_std: float = 10.0
+    min_wheel_rows: int = 3
+    """Wheels with valid speed and current needed for a wheel-bank update."""
+
+    # --- input health ---
+    max_gap_s: float = 0.5
+    """A stamp gap above this: the pack observer's uncertainty is re-inflated."""
+    stale_after_samples: int = 10
+    """Repeated stamps (or none) for this many updates: health STALE, filters frozen."""

@@ -1,0 +1,445 @@
+"""``MmaeDiagnoser``: multiple-model adaptive estimation over fault hypotheses.
+
+Three independent banks, each a Bayesian posterior over 'nominal', its fault
+hypotheses (one small filter each, the fault parameter in the filter's state) and
+'unknown':
+
+* power: nominal, parasitic_load, sensor_bias:bus_current, both together;
+* cell sensors: nominal, sensor_bias:cell_voltage_01 .. 24;
+* wheels: nominal, motor_friction:FL/FR/BL/BR.
+
+The diagnosis is the conjunction of the banks' verdicts (faults in different banks
+are independent hypotheses). See k11_dx/docs/MMAE.md.
+"""
+from __future__ import annotations
+
+import math
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from k11_core.faults import N_CELLS, WHEELS, cell_name
+from k11_core.lc.diagnosis import Candidate
+from k11_core.rover import AxleFriction, RoverParameters
+from k11_core.types import STRING_SLICES, SensorReading
+
+from ..core import DETECTED, IDENTIFIED, ISOLATED, NOMINAL, DiagnosisState
+from .config import MmaeConfig
+from .filters import CellBiasFilters, CellModel, PackBank, WheelBank
+from .hypotheses import UNKNOWN, Hypothesis, HypothesisBank, unknown_log_likelihood
+
+SIDE = np.array([1.0, -1.0, 1.0, -1.0])
+"""sigma_w: +1 left wheels (FL, BL), -1 right."""
+
+POWER_UNKNOWN_IDS = ('parasitic_load', 'parasitic_resistance', 'sensor_bias:bus_current',
+                     'sensor_drift:bus_current', 'sensor_scale:bus_current') + tuple(
+    f'sensor_bias:motor_current_{w}' for w in WHEELS) + tuple(
+    f'motor_driver_degradation:{w}' for w in WHEELS)
+WHEEL_UNKNOWN_IDS = tuple(f'{m}:{w}' for w in WHEELS for m in (
+    'motor_friction', 'motor_controller_disabled', 'motor_controller_zero_command'))
+WHEEL_UNKNOWN_IDS += tuple(f'sensor_bias:{c}_{w}' for w in WHEELS
+                           for c in ('wheel_speed', 'motor_current'))
+
+
+class _Decision:
+    """Per-bank status with confirmation and recovery timers."""
+
+    def __init__(self):
+        self.status = NOMINAL
+        self.leader: Optional[int] = None
+        self.detect_since = math.nan
+        self.isolate_since = math.nan
+        self.isolate_of: Optional[int] = None
+        self.recover_since = math.nan
+
+    def step(self, t: float, w: np.ndarray, names: Sequence[str], cfg: MmaeConfig,
+             identified) -> None:
+        i_nom = names.index('nominal')
+        i_unk = names.index(UNKNOWN)
+        wn = w[i_nom]
+        if wn < cfg.detect_nominal_weight:
+            self.detect_since = t if math.isnan(self.detect_since) else self.detect_since
+        else:
+            self.detect_since = math.nan
+        faults = [i for i in range(len(names)) if i not in (i_nom, i_unk)]
+        best = max(faults, key=lambda i: w[i])
+        if w[best] >= cfg.isolate_weight:
+            if self.isolate_of != best:
+                self.isolate_of, self.isolate_since = best, t
+        else:
+            self.isolate_of, self.isolate_since = None, math.nan
+        if wn > cfg.recover_nominal_weight:
+            self.recover_since = t if math.isnan(self.recover_since) else self.recover_since
+        else:
+            self.recover_since = math.nan
+        eps = 1e-9
+        if self.status == NOMINAL:
+            if not math.isnan(self.detect_since) and t - self.detect_since >= cfg.confirm_s - eps:
+                self.status = DETECTED
+        elif not math.isnan(self.recover_since) and t - self.recover_since >= cfg.recover_s - eps:
+            self.status, self.leader = NOMINAL, None
+            return
+        if self.status != NOMINAL:
+            if self.isolate_of is not None and t - self.isolate_since >= cfg.confirm_s - eps:
+                self.leader = self.isolate_of
+                self.status = IDENTIFIED if identified(self.leader) else ISOLATED
+            elif self.leader is not None and w[self.leader] >= 0.5:
+                self.status = IDENTIFIED if identified(self.leader) else ISOLATED
+            else:
+                self.status, self.leader = DETECTED, None
+
+
+class MmaeDiagnoser:
+    """Bank of model-based filters over fault hypotheses (``DiagnoserCore``)."""
+
+    name = 'mmae'
+
+    def __init__(self, params: Optional[RoverParameters] = None,
+                 config: Optional[MmaeConfig] = None):
+        params = params if params is not None else RoverParameters.default()
+        config = config if config is not None else MmaeConfig()
+        self.p, self.cfg = params, config
+        c = config
+        # power bank
+        self.cell = CellModel(params)
+        self.power_h = (Hypothesis('nominal'), Hypothesis('parasitic', ('parasitic_load',)),
+                        Hypothesis('bus_bias', ('sensor_bias:bus_current',)),
+                        Hypothesis('parasitic+bus_bias',
+                                   ('parasitic_load', 'sensor_bias:bus_current')),
+                        Hypothesis(UNKNOWN))
+        self.power_f = PackBank(self.cell, (False, True, False, True),
+                                (False, False, True, True), c)
+        self.power = HypothesisBank(self.power_h, c.prior_fault_weight, c.log_weight_floor,
+                                    c.max_log_likelihood_step)
+        # cell-sensor bank
+        self.cell_h = (Hypothesis('nominal'),) + tuple(
+            Hypothesis(f'bias_{cell_name(k)}', (f'sensor_bias:cell_voltage_{cell_name(k)}',))
+            for k in range(N_CELLS)) + (Hypothesis(UNKNOWN),)
+        self.cell_f = CellBiasFilters(N_CELLS, c)
+        self.cells = HypothesisBank(self.cell_h, c.prior_fault_weight, c.log_weight_floor,
+                                    c.max_log_likelihood_step)
+        # wheel bank
+        self.wheel_h = (Hypothesis('nominal'),) + tuple(
+            Hypothesis(f'friction_{w}', (f'motor_friction:{w}',)) for w in WHEELS) + (
+            Hypothesis(UNKNOWN),)
+        self.wheel_f = WheelBank((None, 0, 1, 2, 3), c)
+        self.wheels = HypothesisBank(self.wheel_h, c.prior_fault_weight, c.log_weight_floor,
+                                     c.max_log_likelihood_step)
+        self.axle = AxleFriction.from_rover_parameters(params)
+        self.tau_ref = self.axle.torque_nm(self.axle.reference_speed_rad_s)
+        self.decisions = {'power': _Decision(), 'cells': _Decision(), 'wheels': _Decision()}
+        self._last_t = math.nan
+        self._last_w = np.full(4, np.nan)
+        self._last_u = 0.0
+        self._last_vbus = math.nan
+        self._stale = 0
+        self._missing: Tuple[str, ...] = ()
+        self._state = DiagnosisState(stamp_s=math.nan)
+        self._detection_t = math.nan
+        self._isolation_t = math.nan
+        self._last_ids: Tuple[str, ...] = ()
+        self._suspect_cells: Tuple[int, ...] = ()
+
+    # ------------------------------------------------------------------ interface
+    def state(self) -> DiagnosisState:
+        return self._state
+
+    def health(self) -> Tuple[int, str]:
+        if self._stale >= self.cfg.stale_after_samples:
+            return 3, f'stale: no new sensor stamp for {self._stale} updates'
+        if self._missing:
+            return 1, 'no reading on ' + ', '.join(self._missing) + \
+                '; faults seen only there are not diagnosed meanwhile'
+        return 0, 'ok'
+
+    def update(self, reading: SensorReading,
+               command_rad_s: np.ndarray) -> Optional[DiagnosisState]:
+        t = float(reading.stamp_s)
+        if not math.isfinite(t) or (math.isfinite(self._last_t) and t <= self._last_t):
+            self._stale += 1
+            return None
+        self._stale = 0
+        dt = 0.05 if not math.isfinite(self._last_t) else t - self._last_t
+        gap = dt > self.cfg.max_gap_s
+        self._last_t = t
+        v = np.asarray(reading.cell_voltage_v, dtype=float)
+        im = np.asarray(reading.motor_current_a, dtype=float)
+        ws = np.asarray(reading.wheel_speed_rad_s, dtype=float)
+        gyro = float(np.asarray(reading.gyro_rad_s, dtype=float)[2])
+        bus = float(reading.bus_current_a)
+        missing = []
+        if not math.isfinite(bus):
+            missing.append('bus_current')
+        if not np.all(np.isfinite(im)):
+            missing.append('motor_current')
+        if not np.all(np.isfinite(v)):
+            missing.append('cell_voltage')
+        if not np.all(np.isfinite(ws)):
+            missing.append('wheel_speed')
+        if not math.isfinite(gyro):
+            missing.append('gyro_z')
+        self._missing = tuple(missing)
+        trusted, d = self._cells_step(v)
+        self._power_step(v, trusted, im, bus, dt, gap)
+        self._wheel_step(v, im, ws, gyro, bus, dt, gap)
+        return self._decide(t)
+
+    # ------------------------------------------------------------------ cells
+    def _cells_step(self, v: np.ndarray):
+        c = self.cfg
+        lead = self.cells.leader()
+        excluded = lead - 1 if 1 <= lead <= N_CELLS else -1
+        trusted = np.isfinite(v)
+        d = np.full(N_CELLS, np.nan)
+        for s in STRING_SLICES:
+            vs = v[s]
+            ok = np.isfinite(vs)
+            if ok.sum() < 3:
+                trusted[s] = False
+                continue
+            med = float(np.median(vs[ok]))
+            tr = ok & (np.abs(np.where(ok, vs, med) - med) < c.cell_gate_v)
+            idx = np.arange(N_CELLS)[s]
+            tr &= idx != excluded
+            trusted[s] = tr
+            if tr.sum() >= 3:
+                d[s] = vs - float(np.mean(vs[tr]))
+        fast = np.ones(N_CELLS, dtype=bool)
+        if excluded >= 0:
+            fast[excluded] = False
+        ll0, ll1, m0, m1, ld0, ld1 = self.cell_f.step(d, fast)
+        ok = np.isfinite(ll0)
+        self._suspect_cells = tuple(int(k) for k in np.flatnonzero(ok & (m0 > 25.0)))
+        if ok.sum() == 0:
+            return trusted, d
+        base = float(np.sum(ll0[ok]))
+        delta = np.where(ok, ll1 - ll0, 0.0)
+        ll = np.empty(N_CELLS + 2)
+        ll[0] = base
+        ll[1:N_CELLS + 1] = base + delta
+        # unknown: the leader's innovations, inflated
+        m = np.where(ok, m0, 0.0)
+        ldv = np.where(ok, ld0, 0.0)
+        if 1 <= lead <= N_CELLS:
+            k = lead - 1
+            if ok[k]:
+                m = m.copy()
+                ldv = ldv.copy()
+                m[k], ldv[k] = m1[k], ld1[k]
+        ll[-1] = unknown_log_likelihood(float(m.sum()), float(ldv.sum()), int(ok.sum()),
+                                        c.unknown_inflation)
+        self.cells.update(ll)
+        return trusted, d
+
+    # ------------------------------------------------------------------ power
+    def _power_step(self, v, trusted, im, bus, dt, gap):
+        c = self.cfg
+        n_tr = int(trusted.sum())
+        v_mean = float(np.mean(v[trusted])) if n_tr >= 6 else math.nan
+        v_var = c.cell_noise_v ** 2 / max(n_tr, 1) + c.model_error_voltage_v ** 2
+        u_ok = bool(np.all(np.isfinite(im)))
+        u = float(np.sum(im)) if u_ok else self._last_u
+        if u_ok:
+            self._last_u = u
+        r1 = bus - u if (u_ok and math.isfinite(bus)) else math.nan
+        f = self.power_f
+        if not f.ready:
+            if not math.isfinite(v_mean):
+                return
+            f.initialize(v_mean)
+        if gap:
+            f.inflate()
+        lead = self.power.leader()
+        k = f.k
+        fast = np.arange(k) != lead
+        maha, logdet, dim = f.step(u, dt, r1, v_mean, v_var, fast,
+                                   u_var_scale=1.0 if u_ok else 1e4)
+        if not u_ok or gap or dim == 0:
+            return          # without the motor currents (or after a gap) no evidence
+        ll = np.empty(k + 1)
+        ll[:k] = -0.5 * (maha + logdet)
+        ref = lead if lead < k else int(np.argmax(ll[:k]))
+        ll[k] = unknown_log_likelihood(float(maha[ref]), float(logdet[ref]), dim,
+                                       c.unknown_inflation)
+        self.power.update(ll)
+        lead = self.power.leader()
+        if lead < k:
+            for i in range(k):
+                if i != lead and self.power.log_w[i] <= c.log_weight_floor + 1e-9:
+                    f.copy_battery(i, lead)
+
+    # ------------------------------------------------------------------ wheels
+    def _wheel_step(self, v, im, ws, gyro, bus, dt, gap):
+        p, c = self.p, self.cfg
+        w_prev = self._last_w
+        self._last_w = ws.copy()
+        vc = v[np.isfinite(v)]
+        if vc.size >= 12:
+            vbus = 12.0 * float(np.mean(vc))
+            if math.isfinite(bus):
+                vbus -= 0.5 * p.string_resistance_ohm * bus
+            self._last_vbus = vbus
+        vbus = self._last_vbus
+        if gap or not math.isfinite(vbus):
+            return
+        ok = np.isfinite(ws) & np.isfinite(w_prev) & np.isfinite(im)
+        if ok.sum() < c.min_wheel_rows:
+            return
+        wb = 0.5 * (ws + w_prev)
+        wdot = (ws - w_prev) / dt
+        res, kw, kt, eta = (p.motor_resistance_ohm, p.motor_back_emf_v_s_rad,
+                            p.motor_torque_constant_nm_a, p.controller_efficiency)
+        # eq. 11 inverted: battery-side current -> winding current (quasi-static eq. 10)
+        pin = im * vbus - p.controller_quiescent_power_w
+        pel = np.where(pin > 0.0, pin * eta, pin / eta)
+        b = kw * wb
+        disc = b * b + 4.0 * res * pel
+        root = np.sqrt(np.maximum(disc, 1e-6))
+        iw = (-b + np.where(b >= 0.0, 1.0, -1.0) * root) / (2.0 * res)
+        di_dim = eta * vbus * p.noise_motor_current_a / root
+        eps = p.coulomb_smoothing_rad_s
+        sg = wb / np.sqrt(wb * wb + eps * eps)
+        t0 = p.axle_static_friction_nm + p.rolling_static_torque_nm
+        cv = p.axle_viscous_friction_nms + p.rolling_viscous_nms
+        r, mus = p.wheel_radius_m, p.slip_friction_n_s_m
+        jm = p.wheel_inertia_kg_m2
+        y = kt * iw - jm * wdot - t0 * sg - cv * wb - mus * r * r * wb
+        a_v = np.full(4, -r * mus)
+        a_om = -SIDE * r * p.rotational_friction_n_s_m * 0.5 * p.rover_width_m
+        sh = self.axle.fault_coulomb_share
+        g = self.tau_ref * (sh + (1.0 - sh) * np.abs(wb) / self.axle.reference_speed_rad_s) * sg
+        r_var = ((kt * di_dim) ** 2 + (jm * math.sqrt(2.0) * p.noise_wheel_speed_rad_s / dt) ** 2
+                 + c.wheel_model_error_nm ** 2
+                 + (c.wheel_accel_error_nm_per_rad_s2 * wdot) ** 2)
+        rows = np.flatnonzero(ok)
+        lead = self.wheels.leader()
+        f = self.wheel_f
+        k = f.k
+        maha, logdet, dim = f.step(rows, y, a_v, a_om, g, r_var, gyro,
+                                   p.noise_gyro_rad_s ** 2, np.arange(k) != lead)
+        ll = np.empty(k + 1)
+        ll[:k] = -0.5 * (maha + logdet)
+        ref = lead if lead < k else int(np.argmax(ll[:k]))
+        ll[k] = unknown_log_likelihood(float(maha[ref]), float(logdet[ref]), dim,
+                                       c.unknown_inflation)
+        self.wheels.update(ll)
+        lead = self.wheels.leader()
+        if lead < k:
+            for i in range(k):
+                if i != lead and self.wheels.log_w[i] <= c.log_weight_floor + 1e-9:
+                    f.copy_body(i, lead)
+
+    # ------------------------------------------------------------------ decisions
+    def _magnitudes(self, bank: str, i: int) -> List[Tuple[str, float, float]]:
+        """(fault id, magnitude, std) of hypothesis i of a bank."""
+        if bank == 'power':
+            f = self.power_f
+            out = []
+            if f.mp[i]:
+                out.append(('parasitic_load',) + f.magnitude(i, 'p'))
+            if f.mb[i]:
+                out.append(('sensor_bias:bus_current',) + f.magnitude(i, 'b'))
+            return out
+        if bank == 'cells':
+            k = i - 1
+            return [(self.cell_h[i].fault_ids[0], float(self.cell_f.beta[k]),
+                     float(math.sqrt(self.cell_f.P[k])))]
+        return [(self.wheel_h[i].fault_ids[0],) + self.wheel_f.magnitude(i)]
+
+    def _significant(self, bank: str, i: int) -> List[Tuple[str, float, float]]:
+        """Parsimony: of a double-fault hypothesis, only the components whose magnitude
+        is significant (>= 3 sigma and >= the mode's floor); all if none is."""
+        mags = self._magnitudes(bank, i)
+        if len(mags) < 2:
+            return mags
+        sig = [e for e in mags if abs(e[1]) >= max(3.0 * e[2], self.cfg.double_fault_min_a)]
+        return sig or mags
+
+    def _identified(self, bank: str, i: int) -> bool:
+        c = self.cfg
+        floor = {'power': c.identify_abs_std_current_a, 'cells': c.identify_abs_std_voltage_v,
+                 'wheels': c.identify_abs_std_factor}[bank]
+        for _, m, s in self._significant(bank, i):
+            scale = abs(m - 1.0) if bank == 'wheels' else abs(m)
+            if not (s <= floor or s <= c.identify_rel_std * scale):
+                return False
+        return True
+
+    def _bank_candidates(self, bank: str, hb: HypothesisBank, hyps, dec: _Decision):
+        if dec.status in (ISOLATED, IDENTIFIED) and dec.leader is not None:
+            mags = self._significant(bank, dec.leader)
+            return [(fid, m, s, 1.0 / len(mags)) for fid, m, s in mags]
+        w = hb.weights
+        acc: Dict[str, float] = {}
+        for i, h in enumerate(hyps):
+            if h.name == 'nominal':
+                continue
+            if h.name == UNKNOWN:
+                if bank == 'power':
+                    ids = POWER_UNKNOWN_IDS
+                elif bank == 'wheels':
+                    ids = WHEEL_UNKNOWN_IDS
+                else:
+                    cells = self._suspect_cells or tuple(range(N_CELLS))
+                    ids = tuple(f'{m}:cell_voltage_{cell_name(k)}' for k in cells
+                                for m in ('sensor_bias', 'sensor_drift', 'sensor_scale'))
+            else:
+                ids = h.fault_ids
+            for fid in ids:
+                acc[fid] = acc.get(fid, 0.0) + w[i] / len(ids)
+        total = sum(acc.values())
+        return [(fid, math.nan, math.nan, x / total) for fid, x in acc.items()]
+
+    def _decide(self, t: float) -> Optional[DiagnosisState]:
+        banks = (('power', self.power, self.power_h), ('cells', self.cells, self.cell_h),
+                 ('wheels', self.wheels, self.wheel_h))
+        statuses, cands = [], []
+        for name, hb, hyps in banks:
+            dec = self.decisions[name]
+            dec.step(t, hb.weights, hb.names, self.cfg,
+                     lambda i, n=name: self._identified(n, i))
+            if dec.status != NOMINAL:
+                statuses.append(dec.status)
+                cands.append(self._bank_candidates(name, hb, hyps, dec))
+        if not statuses:
+            self._detection_t = self._isolation_t = math.nan
+            new = DiagnosisState(stamp_s=t)
+            self._last_ids = ()
+            return self._emit(new)
+        status = min(statuses)
+        merged: Dict[str, List[float]] = {}
+        for lst in cands:
+            for fid, m, s, wgt in lst:
+                e = merged.setdefault(fid, [m, s, 0.0])
+                e[2] += wgt / len(cands)
+        candidates = tuple(Candidate(fid, m if status >= ISOLATED else math.nan, wgt,
+                                     s if status >= ISOLATED else math.nan)
+                           for fid, (m, s, wgt) in sorted(merged.items()))
+        if math.isnan(self._detection_t):
+            self._detection_t = t
+        ids = tuple(c.fault_id for c in candidates)
+        if status >= ISOLATED and (ids != self._last_ids or math.isnan(self._isolation_t)):
+            self._isolation_t = t
+        if status < ISOLATED:
+            self._isolation_t = math.nan
+        self._last_ids = ids
+        return self._emit(DiagnosisState(t, status, self._detection_t, self._isolation_t,
+                                         candidates))
+
+    def _emit(self, new: DiagnosisState) -> Optional[DiagnosisState]:
+        old = self._state
+        changed = (new.status != old.status or len(new.candidates) != len(old.candidates)
+                   or any(a.fault_id != b.fault_id for a, b in zip(new.candidates,
+                                                                    old.candidates)))
+        if not changed:
+            rel = self.cfg.publish_rel_change
+            for a, b in zip(new.candidates, old.candidates):
+                if abs(a.weight - b.weight) > 0.05:
+                    changed = True
+                elif math.isfinite(a.magnitude) and math.isfinite(b.magnitude) and \
+                        abs(a.magnitude - b.magnitude) > rel * max(abs(b.magnitude), 1e-3):
+                    changed = True
+        self._state = new if changed or math.isnan(old.stamp_s) else old
+        if changed:
+            return new
+        return None

@@ -1,0 +1,124 @@
+"""MMAE diagnoser on the in-process mission stream: nominal, the paper's scenarios, the
+double fault in both orders, bad input. ROS-free, seeded."""
+import math
+
+import numpy as np
+import pytest
+
+from k11_core.faults import FaultInjection
+from k11_dx.core import DETECTED, IDENTIFIED, NOMINAL
+from k11_dx.mmae import MmaeDiagnoser
+from k11_dx.stream import mission_stream
+
+
+def run(faults, seed, duration_s, at=()):
+    """Feed a stream; return (states emitted, snapshots of state() at the times in at)."""
+    dx = MmaeDiagnoser()
+    states, snaps = [], {}
+    for s in mission_stream(faults=faults, seed=seed, duration_s=duration_s):
+        out = dx.update(s.reading, s.command_rad_s)
+        if out is not None:
+            states.append(out)
+        for t in at:
+            if abs(s.t_s - t) < 1e-6:
+                snaps[t] = dx.state()
+    return dx, states, snaps
+
+
+def first(states, status, ids=None):
+    for st in states:
+        if st.status >= status and (ids is None or
+                                    {c.fault_id for c in st.candidates} == set(ids)):
+            return st
+    return None
+
+
+def magnitudes(state):
+    return {c.fault_id: c.magnitude for c in state.candidates}
+
+
+@pytest.mark.parametrize('seed', [11, 12])
+def test_nominal_no_false_alarm(seed):
+    dx, states, _ = run([], seed, 600.0)
+    assert all(st.status == NOMINAL for st in states), states[:3]
+    assert dx.state().status == NOMINAL
+    assert dx.health()[0] == 0
+
+
+def test_parasitic_load():
+    _, states, snaps = run([FaultInjection.checked('parasitic_load', 0.1, 50.0)], 3, 100.0,
+                           at=(99.95,))
+    det = first(states, DETECTED)
+    assert det is not None and 50.0 <= det.detection_time_s <= 51.0
+    ide = first(states, IDENTIFIED, {'parasitic_load'})
+    assert ide is not None and ide.isolation_time_s <= 60.0
+    assert abs(magnitudes(snaps[99.95])['parasitic_load'] - 0.1) <= 0.005
+
+
+def test_cell_voltage_bias():
+    fid = 'sensor_bias:cell_voltage_01'
+    _, states, snaps = run([FaultInjection.checked(fid, 0.5, 50.0)], 4, 100.0, at=(99.95,))
+    det = first(states, DETECTED)
+    assert det is not None and 50.0 <= det.detection_time_s <= 50.5
+    ide = first(states, IDENTIFIED, {fid})
+    assert ide is not None and ide.isolation_time_s <= 51.0
+    assert abs(magnitudes(snaps[99.95])[fid] - 0.5) <= 0.025
+
+
+def test_friction_bl():
+    fid = 'motor_friction:BL'
+    _, states, snaps = run([FaultInjection.checked(fid, 10.0, 50.0)], 5, 100.0, at=(99.95,))
+    ide = first(states, IDENTIFIED, {fid})
+    assert ide is not None and 50.0 <= ide.isolation_time_s <= 51.0
+    assert abs(magnitudes(snaps[99.95])[fid] - 10.0) <= 0.5
+
+
+@pytest.mark.parametrize('first_id,second_id,mags', [
+    ('parasitic_load', 'sensor_bias:bus_current', (0.1, 0.2)),
+    ('sensor_bias:bus_current', 'parasitic_load', (0.2, 0.1)),
+])
+def test_double_fault(first_id, second_id, mags):
+    faults = [FaultInjection.checked(first_id, mags[0], 50.0),
+              FaultInjection.checked(second_id, mags[1], 110.0)]
+    _, states, snaps = run(faults, 6, 160.0, at=(105.0, 159.95))
+    assert {c.fault_id for c in snaps[105.0].candidates} == {first_id}
+    assert snaps[105.0].status == IDENTIFIED
+    both = first([s for s in states if s.stamp_s > 110.0], IDENTIFIED,
+                 {first_id, second_id})
+    assert both is not None and both.isolation_time_s <= 125.0
+    final = snaps[159.95]
+    assert final.status == IDENTIFIED
+    m = magnitudes(final)
+    truth = {first_id: mags[0], second_id: mags[1]}
+    for fid, value in truth.items():
+        assert abs(m[fid] - value) <= 0.05 * value, (fid, m)
+    assert math.isclose(sum(c.weight for c in final.candidates), 1.0)
+
+
+def test_bad_input_no_false_isolation():
+    """Dropouts (NaN channels), repeated stamps and a gap: no diagnosis, health says it."""
+    dx = MmaeDiagnoser()
+    rng = np.random.default_rng(3)
+    for s in mission_stream(seed=13, duration_s=100.0):
+        r = s.reading.copy()
+        if 30.0 <= s.t_s < 40.0:
+            r.motor_current_a[1] = np.nan
+            r.bus_current_a = np.nan
+        if 50.0 <= s.t_s < 60.0:
+            r.cell_voltage_v[rng.integers(0, 24, 3)] = np.nan
+            r.wheel_speed_rad_s[2] = np.nan
+            r.gyro_rad_s[2] = np.nan
+        if 70.0 <= s.t_s < 72.0:
+            continue                      # a 2 s gap
+        before = r.cell_voltage_v.copy()
+        out = dx.update(r, s.command_rad_s)
+        assert np.array_equal(r.cell_voltage_v, before, equal_nan=True)   # not mutated
+        assert out is None or out.status == NOMINAL
+        if 30.0 < s.t_s < 40.0:
+            assert dx.health()[0] == 1 and 'motor_current' in dx.health()[1]
+        if abs(s.t_s - 90.0) < 1e-6:
+            for _ in range(12):           # a stale stream: the same reading again
+                assert dx.update(r, s.command_rad_s) is None
+            assert dx.health()[0] == 3
+    assert dx.state().status == NOMINAL
+    assert dx.health()[0] == 0
