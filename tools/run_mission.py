@@ -4,10 +4,11 @@
 Starts the processes of a graph file (default tools/graphs/reference.launch.yaml:
 the simulator and the locomotion controller in one process, sync blocks of 1 s
 of simulated time), joins the graph itself as the sync participant
-'k11_recorder' (mission goals, the plan, the record, the optional oracle
-diagnosis), shows progress, and stops at mission end, at the first end-of-life
-event (eqs. 41-45: the rover cannot be operated past it) of the kinds the
-scenario's stop_on names (any kind when it names none), or at --max-sim-time.
+'k11_recorder' (mission goals, the plan, the record of the run and of every
+diagnosis), shows progress (and each diagnoser's status changes), and stops
+at mission end, at the first end-of-life event (eqs. 41-45: the rover cannot
+be operated past it) of the kinds the scenario's stop_on names (any kind when
+it names none), or at --max-sim-time.
 
 The scenario file's duration_s, cruise_speed_m_s, locomotion and stop_on apply
 when the file sets them: duration_s is the max simulated time unless
@@ -23,7 +24,10 @@ The run folder gets:
                        voltage, SOC, currents, winding temperatures over time
     summary.txt        the one-screen summary (also printed)
     run.npz            the record (k11_core.report.RunRecord.load)
-    run_info.json      how it ran: command, wall time, exit code, graph, ROS domain
+    diagnoses.jsonl    every /k11/diagnosis message, one JSON object a line, per
+                       diagnoser in the order received (k11_dx.scorecard.records)
+    run_info.json      how it ran: command, wall time, exit code, graph, ROS domain,
+                       CPU time and peak memory per process
     graph.launch.yaml  the exact graph of the run (substituted), to start it again
     logs/              each process's log
 
@@ -45,6 +49,7 @@ import datetime
 import json
 import math
 import os
+import resource
 import shutil
 import signal
 import sys
@@ -65,6 +70,7 @@ import numpy as np  # noqa: E402
 from k11_graph import (  # noqa: E402
     Graph,
     GraphError,
+    ProcessSpec,
     check_executables,
     command_line,
     load_graph,
@@ -85,6 +91,8 @@ DEFAULT_GRAPH = os.path.join(TOOLS, 'graphs', 'reference.launch.yaml')
 RECORD_PERIOD_S = 1.0  # simulated s between recorded samples (plots, summary)
 RECORDER = 'k11_recorder'
 ROLES = ('dx', 'px', 'dm')
+ORACLE = 'k11_dx_oracle'  # the process and sync participant of --oracle-diagnosis
+DIAGNOSES_FILE = 'diagnoses.jsonl'
 MAX_SPEED_M_S = 1.6  # the rover's wheel speed limit (8 rad/s) times the wheel radius (0.2 m)
 DEFAULT_MAX_SIM_TIME_S = 30000.0
 MAX_SIM_TIME_S = 1.0e7  # the simulator's duration_s limit (k11_core.faults.MAX_TIME_S)
@@ -146,19 +154,26 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
                    help='a run whose simulated time does not advance for this much wall '
                         'time is stopped, naming the node it waits for, s (exit 4)')
     p.add_argument('--oracle-diagnosis', type=float, default=None, metavar='DELAY_S',
-                   help="publish a perfect diagnosis (the simulator's true faults, status "
-                        'IDENTIFIED, diagnoser "oracle") DELAY_S after each onset; it takes '
-                        'effect at the next sync block; isolates LC/PX/DM evaluation from '
+                   help="start the oracle diagnoser (k11_dx oracle_node, process and sync "
+                        f"participant {ORACLE}): the simulator's true faults as a perfect "
+                        'diagnosis (IDENTIFIED, diagnoser "oracle") DELAY_S after each onset, '
+                        'effective at the next sync block; isolates LC/PX/DM evaluation from '
                         'diagnosis errors (default: off)')
     p.add_argument('--graph', default=DEFAULT_GRAPH,
                    help='graph file (ROS 2 YAML launch format; default '
                         'tools/graphs/reference.launch.yaml)')
     for role in ROLES:
         p.add_argument(f'--{role}', nargs='+', metavar='PKG EXE | CMD', default=None,
+                       action='append' if role == 'dx' else 'store',
                        help=f'run this {role.upper()} node as process k11_{role} (added, or in '
                             f"place of the graph's): a package and executable, or one quoted "
                             f'command line; it joins the sync point as k11_{role} unless '
-                            f'--no-sync {role}')
+                            f'--no-sync {role}'
+                            + ('; repeat --dx for several diagnosers side by side: the n-th '
+                               'is k11_dx_<n> (a PKG EXE node gets that node name, a command '
+                               'line gets "--ros-args -r __node:=k11_dx_<n>" appended; '
+                               'a diagnoser joins the sync point under its node name)'
+                               if role == 'dx' else ''))
     p.add_argument('--no-sync', action='append', default=[], choices=ROLES, metavar='ROLE',
                    help='do not wait for this role at the sync point (a node that does not '
                         'speak SyncAck; the run is then not reproducible)')
@@ -277,23 +292,36 @@ def build_graph(args: argparse.Namespace, scenario_file: str) -> Tuple[Graph, Li
         participants.insert(0, RECORDER)
     replacements = {}
     for role in ROLES:
-        label = f'k11_{role}'
-        replacement = getattr(args, role)
-        if replacement is None:
+        given = getattr(args, role)
+        if given is None:
             continue
-        replacements[label] = (tuple(replacement) if len(replacement) == 2
-                               and not any(' ' in r for r in replacement)
-                               else ' '.join(replacement))
-        if role in args.no_sync:
-            participants = [p for p in participants if p != label]
-        elif label not in participants:
-            participants.append(label)
+        for n, replacement in enumerate(given if role == 'dx' else [given], 1):
+            label = f'k11_{role}' if n == 1 else f'k11_{role}_{n}'
+            if len(replacement) == 2 and not any(' ' in r for r in replacement):
+                replacements[label] = tuple(replacement)
+            else:
+                cmd = ' '.join(replacement)
+                # The n-th diagnoser must not take the first one's name (and sync place).
+                replacements[label] = cmd if n == 1 else f'{cmd} --ros-args -r __node:={label}'
+            if role in args.no_sync:
+                participants = [p for p in participants if p != label]
+            elif label not in participants:
+                participants.append(label)
+    if args.oracle_diagnosis is not None and ORACLE not in participants:
+        participants.append(ORACLE)
     # Read again with the final participant list, so the simulator's parameter carries it.
     try:
         graph = load_graph(args.graph, arg_values={'sync_participants': ','.join(participants),
                                                    **arg_values})
         for label, replacement in replacements.items():
             graph = replace_role(graph, label, replacement)
+        if args.oracle_diagnosis is not None and ORACLE not in graph.labels:
+            oracle = ProcessSpec(label=ORACLE, kind='node', package='k11_dx',
+                                 executable='oracle_node', node_name=ORACLE,
+                                 parameters=(('use_sim_time', True),
+                                             ('delay_s', float(args.oracle_diagnosis))))
+            graph = Graph(path=graph.path, args=dict(graph.args),
+                          processes=graph.processes + (oracle,))
     except (GraphError, OSError) as exc:
         raise UsageError(f'graph {args.graph}: {exc}') from None
     problems = check_executables(graph)
@@ -343,7 +371,8 @@ os.umask(_UMASK)
 
 
 # ----------------------------------------------------------------------------
-# The runner's node: recorder, oracle, goals and plan; a sync participant.
+# The runner's node: recorder (of the run and of every diagnosis), goals and plan;
+# a sync participant.
 # ----------------------------------------------------------------------------
 def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence[int],
                      speed: float) -> Tuple[Node, Any]:
@@ -351,7 +380,7 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
     from nav_msgs.msg import Odometry
 
     from k11_conversions import topics
-    from k11_conversions.convert import seconds_to_time, time_to_seconds
+    from k11_conversions.convert import time_to_seconds
     from k11_conversions.node_main import quiet_subscription
     from k11_conversions.plans import goals_to_msg, plan_to_msg
     from k11_conversions.sync import SyncParticipant
@@ -360,7 +389,6 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
     from k11_core.types import per_string_mean
     from k11_msgs.msg import (
         Diagnosis,
-        FaultCandidate,
         GroundTruth,
         MissionProgress,
         SyncAck,
@@ -368,40 +396,11 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
         WaypointList,
     )
 
-    class OracleDiagnoser:
-        """A perfect diagnoser from ground truth, for evaluating the rest of the graph."""
-
-        def __init__(self, node: Node, sync: SyncParticipant, delay_s: float) -> None:
-            self.delay_s = delay_s
-            self.sync = sync
-            self.published = ()
-            self.pub = node.create_publisher(Diagnosis, topics.DIAGNOSIS, topics.LATCHED_QOS)
-
-        def update(self, truth_msg: GroundTruth) -> None:
-            t_s = time_to_seconds(truth_msg.header.stamp)
-            known = tuple(sorted((f.fault_id, f.final_magnitude, f.onset_time_s)
-                                 for f in truth_msg.active_faults
-                                 if f.onset_time_s + self.delay_s <= t_s + 1e-9))
-            if known == self.published:
-                return
-            self.published = known
-            msg = Diagnosis(diagnoser='oracle', status=Diagnosis.STATUS_IDENTIFIED if known
-                            else Diagnosis.STATUS_NOMINAL)
-            msg.header.stamp = truth_msg.header.stamp
-            if known:
-                first = min(onset for _, _, onset in known) + self.delay_s
-                msg.detection_time = seconds_to_time(first)
-                msg.isolation_time = seconds_to_time(first)
-            for fault_id, magnitude, _ in known:
-                msg.candidates.append(FaultCandidate(fault_id=fault_id, magnitude=magnitude,
-                                                     magnitude_std=0.0,
-                                                     weight=1.0 / len(known)))
-            self.sync.publish(self.pub, msg, topics.DIAGNOSIS)
-
     class Runner:
         """Collects what the run did from the graph; decides at block boundaries when it ends."""
 
-        INPUTS = (topics.GROUND_TRUTH, topics.STD_ODOM_ESTIMATE, topics.MISSION_PROGRESS)
+        INPUTS = (topics.GROUND_TRUTH, topics.STD_ODOM_ESTIMATE, topics.MISSION_PROGRESS,
+                  topics.DIAGNOSIS)
 
         def __init__(self, node: Node) -> None:
             self.node = node
@@ -417,10 +416,10 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
             self.block_index = -1
             self.block_end_s = 0.0
             self.acks = {}
+            self.diagnoses = {}  # diagnoser -> [record dict], each in the order received
+            self.diagnosis_status = {}
             self.sync = SyncParticipant(node, RECORDER, self.INPUTS, self.on_block,
                                         ready=self.matched)
-            self.oracle = (OracleDiagnoser(node, self.sync, args.oracle_diagnosis)
-                           if args.oracle_diagnosis is not None else None)
             quiet = quiet_subscription()
             self.subs = [
                 node.create_subscription(GroundTruth, topics.GROUND_TRUTH, self.on_truth,
@@ -430,7 +429,9 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
                 node.create_subscription(Odometry, topics.STD_ODOM_ESTIMATE, self.on_state,
                                          topics.MIRROR_RELIABLE_QOS, event_callbacks=quiet),
                 node.create_subscription(MissionProgress, topics.MISSION_PROGRESS,
-                                         self.on_progress, topics.LATCHED_READER_QOS)]
+                                         self.on_progress, topics.LATCHED_READER_QOS),
+                node.create_subscription(Diagnosis, topics.DIAGNOSIS, self.on_diagnosis,
+                                         topics.LATCHED_READER_QOS)]
             node.create_subscription(SyncBlock, topics.SYNC_BLOCK, self.on_sync_block,
                                      topics.SYNC_READER_QOS)
             node.create_subscription(SyncAck, topics.SYNC_ACK, self.on_ack,
@@ -467,10 +468,20 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
                                     (float(t) for t in msg.reached_times_s)))
             self.sync.received(topics.MISSION_PROGRESS)
 
+        def on_diagnosis(self, msg: Diagnosis) -> None:
+            try:
+                record = diagnosis_record(msg)
+                self.diagnoses.setdefault(record['diagnoser'], []).append(record)
+                previous = self.diagnosis_status.get(record['diagnoser'])
+                self.diagnosis_status[record['diagnoser']] = record['status']
+                if not args.quiet and record['status'] != previous and (
+                        previous is not None or record['status'] != Diagnosis.STATUS_NOMINAL):
+                    print(diagnosis_line(record), flush=True)
+            finally:
+                self.sync.received(topics.DIAGNOSIS)
+
         def on_truth(self, msg: GroundTruth) -> None:
             self.truth = msg
-            if self.oracle is not None:
-                self.oracle.update(msg)
             self.eol_events = [(e.event, e.time_s, e.detail) for e in msg.eol_events]
             for f in msg.active_faults:
                 self.faults[f.fault_id] = (f.fault_id, f.final_magnitude, f.onset_time_s)
@@ -489,6 +500,9 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
         # -- the sync point -----------------------------------------------------
         def on_block(self, index: int, end_s: float) -> bool:
             """Every message of blocks <= index is in: decide whether the run ends."""
+            # The sync glue may hand the block over before on_sync_block has run for it.
+            self.block_index = max(self.block_index, index)
+            self.block_end_s = max(self.block_end_s, end_s)
             progress = self.progress
             if progress is not None and progress.state == MissionProgress.STATE_COMPLETE:
                 self.end_reason = 'mission complete: every planned waypoint reached'
@@ -522,6 +536,24 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
                         f'(no ack of block {self.block_index})')
             return f'the simulator (every participant acknowledged block {self.block_index})'
 
+    def diagnosis_record(msg: Diagnosis) -> Dict[str, Any]:
+        """A Diagnosis as plain JSON data (k11_dx.scorecard.records reads it); zero or
+        NaN times and NaN magnitudes as null, whatever a third-party node sent."""
+        def time_or_none(stamp: Any) -> Optional[float]:
+            t_s = time_to_seconds(stamp)
+            return t_s if math.isfinite(t_s) and t_s > 0.0 else None
+
+        def number(x: float) -> Optional[float]:
+            return float(x) if math.isfinite(x) else None
+        return {'diagnoser': str(msg.diagnoser),
+                'stamp_s': time_to_seconds(msg.header.stamp), 'status': int(msg.status),
+                'detection_time_s': time_or_none(msg.detection_time),
+                'isolation_time_s': time_or_none(msg.isolation_time),
+                'candidates': [{'fault_id': str(c.fault_id), 'weight': number(c.weight),
+                                'magnitude': number(c.magnitude),
+                                'magnitude_std': number(c.magnitude_std)}
+                               for c in msg.candidates]}
+
     def truth_row(msg: GroundTruth, t_s: float) -> np.ndarray:
         soc_a, soc_b = per_string_mean(msg.cell_soc)
         values = {
@@ -541,6 +573,31 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
 
     node = rclpy.create_node('k11_mission_runner')
     return node, Runner(node)
+
+
+STATUS_NAMES = ('NOMINAL', 'DETECTED', 'ISOLATED', 'IDENTIFIED')
+
+
+def diagnosis_line(record: Dict[str, Any]) -> str:
+    """A progress line for a diagnoser's change of status."""
+    status = record['status']
+    name = STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f'status {status}'
+    parts = []
+    for c in record['candidates'][:4]:
+        size = '' if c['magnitude'] is None else f" {c['magnitude']:.4g}"
+        weight = '?' if c['weight'] is None else f"{c['weight']:.2f}"
+        parts.append(f"{c['fault_id']}{size} (w {weight})")
+    more = len(record['candidates']) - len(parts)
+    return (f"  t={record['stamp_s']:8.2f} s  dx {record['diagnoser'] or '(unnamed)'}: {name}"
+            + (f"  {', '.join(parts)}" if parts else '')
+            + (f' and {more} more' if more > 0 else ''))
+
+
+def diagnoses_jsonl(diagnoses: Dict[str, List[Dict[str, Any]]]) -> str:
+    """One JSON object a line, grouped by diagnoser name (sorted), each diagnoser's in
+    the order received: the same run gives the same file."""
+    return ''.join(json.dumps(rec, sort_keys=True, allow_nan=False) + '\n'
+                   for name in sorted(diagnoses) for rec in diagnoses[name])
 
 
 def domain_is_busy(domain_id: int) -> bool:
@@ -670,6 +727,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         # CPU per process before they stop (the benchmark reads it from run_info.json).
         cpu = {label: process_cpu_s(pid) for label, pid in supervisor.pids.items()}
         cpu[RECORDER] = time.process_time()
+        peak_mb = {label: process_peak_rss_mb(pid) for label, pid in supervisor.pids.items()}
+        peak_mb[RECORDER] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
         supervisor.stop_all(first_signal=signal.SIGTERM)
         supervisor.restore_signal_handlers()
         executor.shutdown()
@@ -679,7 +738,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if exit_code != EXIT_OK:
         print(f'run_mission: {end_reason}; logs in {log_dir}', file=sys.stderr)
     return save_results(args, out, scenario, mission, order, speed, runner, graph, participants,
-                        end_reason, exit_code, wall_time_s, cpu)
+                        end_reason, exit_code, wall_time_s, cpu, peak_mb)
 
 
 def process_cpu_s(pid: int) -> Optional[float]:
@@ -692,6 +751,18 @@ def process_cpu_s(pid: int) -> Optional[float]:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
+def process_peak_rss_mb(pid: int) -> Optional[float]:
+    """Peak resident memory (VmHWM) of a running process, MB (None when it is gone)."""
+    try:
+        with open(f'/proc/{pid}/status', encoding='ascii') as handle:
+            for line in handle:
+                if line.startswith('VmHWM:'):
+                    return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
 def time_of(truth: GroundTruth) -> float:
     return truth.header.stamp.sec + truth.header.stamp.nanosec * 1e-9
 
@@ -699,11 +770,12 @@ def time_of(truth: GroundTruth) -> float:
 def save_results(args: argparse.Namespace, out: str, scenario: Scenario, mission: Mission,
                  order: Sequence[int], speed: float, runner: Any, graph: Graph,
                  participants: List[str], end_reason: str, exit_code: int, wall_time_s: float,
-                 cpu: Dict[str, Optional[float]]) -> int:
+                 cpu: Dict[str, Optional[float]],
+                 peak_mb: Optional[Dict[str, Optional[float]]] = None) -> int:
     from k11_core.report import RunRecord, plot_run, summary_text
     info = {'command': sys.argv, 'exit_code': exit_code, 'end_reason': end_reason,
             'wall_time_s': round(wall_time_s, 3), 'ros_domain_id': args.domain_id,
-            'sim_time_s': runner.block_end_s, 'cpu_s': cpu,
+            'sim_time_s': runner.block_end_s, 'cpu_s': cpu, 'peak_rss_mb': peak_mb or {},
             'graph_file': os.path.abspath(args.graph), 'sync_participants': participants,
             'started': datetime.datetime.now().isoformat(timespec='seconds')}
     if not runner.rows:
@@ -724,6 +796,7 @@ def save_results(args: argparse.Namespace, out: str, scenario: Scenario, mission
     text = summary_text(record)
     try:
         record.save(os.path.join(out, 'run.npz'))
+        atomic_write(os.path.join(out, DIAGNOSES_FILE), diagnoses_jsonl(runner.diagnoses))
         atomic_write(os.path.join(out, 'summary.txt'), text + '\n')
         atomic_write(os.path.join(out, 'graph.launch.yaml'), to_yaml(graph))
         atomic_write(os.path.join(out, 'run_info.json'), json.dumps(info, indent=2) + '\n')
@@ -739,8 +812,8 @@ def save_results(args: argparse.Namespace, out: str, scenario: Scenario, mission
         print(f'run_mission: could not save the results in {out}: {exc}', file=sys.stderr)
         return exit_code or EXIT_SAVE_FAILED
     print(text)
-    print(f'run folder: {out} (mission.png, summary.txt, run.npz, run_info.json, '
-          'graph.launch.yaml, logs/)')
+    print(f'run folder: {out} (mission.png, summary.txt, run.npz, {DIAGNOSES_FILE}, '
+          'run_info.json, graph.launch.yaml, logs/)')
     return exit_code
 
 

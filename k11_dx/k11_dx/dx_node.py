@@ -61,8 +61,9 @@ PARAMETERS = (
           choices=tuple(CORES)),
     Param('diagnoser_name', '', "Diagnosis.diagnoser of the messages; '' = the algorithm's "
           'name'),
-    Param('sync_participant', 'k11_dx', "Name acknowledged at the sync point (one of the "
-          "simulator's sync_participants); unused when no sync blocks come"),
+    Param('sync_participant', '', "Name acknowledged at the sync point (one of the "
+          "simulator's sync_participants); '' = the node's name (k11_dx, or what "
+          '__node:= renames it to); unused when no sync blocks come'),
     Param('input', 'batch', "'batch' = /k11/sensors_batch; 'stream' = /k11/sensors with "
           '/k11/wheel_cmd', choices=('batch', 'stream')),
     Param('rover_parameters_file', '', 'YAML of RoverParameters overrides (the model the '
@@ -119,7 +120,7 @@ class DxNode(Node):
                                      topics.STREAM_QOS, event_callbacks=quiet)
             self.create_subscription(WheelCommand, topics.WHEEL_CMD, self._on_command,
                                      topics.COMMAND_QOS, event_callbacks=quiet)
-        self.sync = SyncParticipant(self, cfg['sync_participant'], inputs,
+        self.sync = SyncParticipant(self, cfg['sync_participant'] or self.get_name(), inputs,
                                     lambda index, end_s: True)
         self.sync.publish(self._pub, diagnosis_msg(self.core.state(), self.diagnoser),
                           topics.DIAGNOSIS)

@@ -113,3 +113,14 @@ def test_an_unknown_algorithm_stops_the_node_naming_the_parameter(start_node):
     node = start_node('k11_dx', 'qed_node', {'algorithm': 'oracle_of_delphi'})
     assert node.proc.wait(timeout=30) == 2
     assert 'algorithm' in node.output()
+
+
+def test_the_readme_parameter_table_is_current():
+    import os
+
+    from k11_conversions.params import parameter_table_markdown
+    from k11_dx.dx_node import PARAMETERS
+    readme = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                          'README.md')
+    with open(readme, encoding='utf-8') as handle:
+        assert parameter_table_markdown(PARAMETERS) in handle.read()

@@ -14,11 +14,12 @@ PACKAGES = {  # package folder -> its Python module folders (code, not tests)
     'k11_sim': ['k11_sim'],
     'k11_lc': ['k11_lc'],
     'k11_hw': ['k11_hw'],
+    'k11_dx': ['k11_dx'],
 }
 OURS = {'k11_core', 'k11_msgs', 'k11_conversions', 'k11_sim', 'k11_lc', 'k11_hw', 'k11_dx',
         'k11_px', 'k11_dm'}
 ROS = {'rclpy', 'builtin_interfaces', 'std_msgs', 'sensor_msgs', 'nav_msgs', 'diagnostic_msgs',
-       'rosgraph_msgs', 'rcl_interfaces', 'lifecycle_msgs'}
+       'rosgraph_msgs', 'rcl_interfaces', 'lifecycle_msgs', 'ament_index_python'}
 # Third-party import name -> the rosdep key a package.xml names it by.
 THIRD_PARTY = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
                'numba': 'python3-numba', 'matplotlib': 'python3-matplotlib',

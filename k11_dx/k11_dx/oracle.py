@@ -1,0 +1,78 @@
+"""The oracle diagnoser: the simulator's true faults as a perfect diagnosis, ROS-free.
+
+A reference for the scorecard and a way to evaluate the LC, PX and DM without
+diagnosis errors. It reads ground truth (``/k11/ground_truth`` active faults),
+which no real diagnoser may. Each fault is known ``delay_s`` after its onset;
+from then on the diagnosis is IDENTIFIED with every known fault as a candidate
+(its final magnitude, std 0, equal weights), detection and isolation time = the
+first onset + delay. It behaves like a ``k11_dx.core.DiagnoserCore`` except that
+its input is truth, not sensor samples: ``update_truth`` returns a new state only
+when the diagnosis changes.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Sequence, Tuple
+
+from k11_core.lc.diagnosis import Candidate
+
+from .core import IDENTIFIED, NOMINAL, DiagnosisState
+
+NAME = 'oracle'
+
+
+@dataclass(frozen=True)
+class TrueFault:
+    """An active fault as GroundTruth's ActiveFault carries it."""
+
+    fault_id: str
+    final_magnitude: float
+    onset_time_s: float
+
+
+class OracleCore:
+    """Truth -> diagnosis, ``delay_s`` after each onset."""
+
+    name = NAME
+
+    def __init__(self, delay_s: float = 0.0) -> None:
+        if not (math.isfinite(delay_s) and delay_s >= 0.0):
+            raise ValueError(f'oracle delay must be a finite number of seconds >= 0, '
+                             f'got {delay_s!r}')
+        self.delay_s = float(delay_s)
+        self._known: Tuple[TrueFault, ...] = ()
+        self._state = DiagnosisState(stamp_s=0.0)
+        self._last_t_s = -math.inf
+
+    def update_truth(self, t_s: float,
+                     active: Sequence[TrueFault]) -> Optional[DiagnosisState]:
+        """Ground truth at time ``t_s``; a new state when the set of known faults
+        changed, else None. A stamp older than the last one is ignored (None)."""
+        if not math.isfinite(t_s) or t_s < self._last_t_s:
+            return None
+        self._last_t_s = t_s
+        known = tuple(sorted((f for f in active
+                              if f.onset_time_s + self.delay_s <= t_s + 1e-9),
+                             key=lambda f: (f.fault_id, f.onset_time_s)))
+        if known == self._known:
+            return None
+        self._known = known
+        if not known:
+            self._state = DiagnosisState(stamp_s=t_s, status=NOMINAL)
+        else:
+            first = min(f.onset_time_s for f in known) + self.delay_s
+            self._state = DiagnosisState(
+                stamp_s=t_s, status=IDENTIFIED, detection_time_s=first, isolation_time_s=first,
+                candidates=tuple(Candidate(fault_id=f.fault_id, magnitude=f.final_magnitude,
+                                           weight=1.0 / len(known), magnitude_std=0.0)
+                                 for f in known))
+        return self._state
+
+    def state(self) -> DiagnosisState:
+        return self._state
+
+    def health(self) -> Tuple[int, str]:
+        if not math.isfinite(self._last_t_s):
+            return 1, 'no ground truth yet'
+        return 0, f'{len(self._known)} fault(s) known'

@@ -1,0 +1,235 @@
+"""The scorecard's outputs: a markdown report, a CSV of every metric, one timing
+diagram per scenario (as the paper's Figs. 10, 12, 13: per diagnoser, bars while it
+is DETECTED / ISOLATED / IDENTIFIED, the injection marked)."""
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Sequence
+
+from k11_core.faults import FaultInjection, Progression
+
+from .metrics import Metrics
+from .records import STATUS_NAMES, DiagnosisRecord
+
+
+@dataclass
+class ScenarioScore:
+    scenario: str
+    truth: Sequence[FaultInjection]
+    metrics: List[Metrics]
+    contract: Dict[str, List[str]] = field(default_factory=dict)
+    """Validator lines per diagnoser."""
+    run_problems: List[str] = field(default_factory=list)
+    end_s: float = math.nan
+
+
+@dataclass
+class ProcessCost:
+    label: str
+    command: str
+    runs: int = 0
+    cpu_s: List[float] = field(default_factory=list)
+    sim_s: List[float] = field(default_factory=list)
+    peak_mb: List[float] = field(default_factory=list)
+
+    @property
+    def mean_cpu_s(self) -> float:
+        return sum(self.cpu_s) / len(self.cpu_s) if self.cpu_s else math.nan
+
+    @property
+    def cpu_per_sim_hour_s(self) -> float:
+        sim = sum(self.sim_s)
+        return 3600.0 * sum(self.cpu_s) / sim if self.cpu_s and sim > 0 else math.nan
+
+    @property
+    def max_peak_mb(self) -> float:
+        return max(self.peak_mb) if self.peak_mb else math.nan
+
+
+def truth_text(truth: Sequence[FaultInjection]) -> str:
+    if not truth:
+        return 'nominal'
+    parts = []
+    for f in truth:
+        size = f' {f.magnitude:g}' if f.parsed.mode.has_magnitude else ''
+        grow = (f' (progressive {f.growth_rate_per_s:g}/s)'
+                if f.progression is Progression.PROGRESSIVE else '')
+        parts.append(f'{f.fault_id}{size} at {f.onset_time_s:g} s{grow}')
+    return '; '.join(parts)
+
+
+def _t(x: float) -> str:
+    return '—' if not math.isfinite(x) else f'{x:.2f}'
+
+
+def _pct(x: float) -> str:
+    if math.isnan(x):
+        return '—'
+    return 'none' if math.isinf(x) else f'{100 * x:.1f} %'
+
+
+CSV_COLUMNS = ('scenario', 'truth', 'diagnoser', 'messages', 'onset_s', 'detection_time_s',
+               'false_positives', 'false_negative', 'isolation_time_s',
+               'identification_time_s', 'classification_error', 'identification_error',
+               'identification_error_50s', 'final_status', 'final_candidates',
+               'contract_problems', 'notes')
+
+
+def csv_text(scores: Sequence[ScenarioScore]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator='\n')
+    w.writerow(CSV_COLUMNS)
+    for s in scores:
+        for m in s.metrics:
+            w.writerow([s.scenario, truth_text(s.truth), m.diagnoser, m.messages,
+                        _num(m.onset_s), _num(m.detection_time_s), m.false_positives,
+                        int(m.false_negative), _num(m.isolation_time_s),
+                        _num(m.identification_time_s), _num(m.classification_error),
+                        _num(m.identification_error), _num(m.identification_error_50s),
+                        STATUS_NAMES[m.final_status] if 0 <= m.final_status < 4
+                        else m.final_status, m.final_candidates,
+                        len(s.contract.get(m.diagnoser, [])), '; '.join(m.notes)])
+    return buf.getvalue()
+
+
+def _num(x: float) -> str:
+    return '' if math.isnan(x) else repr(float(x))
+
+
+def summary_rows(scores: Sequence[ScenarioScore]) -> List[Dict[str, str]]:
+    """Per diagnoser over the set: detections, false positives/negatives, means."""
+    names: List[str] = []
+    for s in scores:
+        names += [m.diagnoser for m in s.metrics if m.diagnoser not in names]
+    rows = []
+    for name in names:
+        ms = [m for s in scores for m in s.metrics if m.diagnoser == name]
+        faulty = [m for m in ms if not m.nominal]
+        det = [m.detection_time_s for m in faulty if m.detected]
+        iso = [m.isolation_time_s for m in faulty if math.isfinite(m.isolation_time_s)]
+        ce = [m.classification_error for m in ms if math.isfinite(m.classification_error)]
+        problems = sum(len(s.contract.get(name, [])) for s in scores)
+        rows.append({
+            'diagnoser': name,
+            'detected': f'{len(det)}/{len(faulty)}',
+            'false positives': str(sum(m.false_positives for m in ms)),
+            'false negatives': str(sum(m.false_negative for m in faulty)),
+            'mean detection time, s': _t(sum(det) / len(det)) if det else '—',
+            'isolated': f'{len(iso)}/{len(faulty)}',
+            'mean isolation time, s': _t(sum(iso) / len(iso)) if iso else '—',
+            'mean classification error': f'{sum(ce) / len(ce):.3f}' if ce else '—',
+            'contract problems': str(problems),
+        })
+    return rows
+
+
+def _table(rows: Sequence[Dict[str, str]]) -> List[str]:
+    if not rows:
+        return ['(none)']
+    keys = list(rows[0])
+    out = ['| ' + ' | '.join(keys) + ' |', '|' + '---|' * len(keys)]
+    out += ['| ' + ' | '.join(str(r[k]).replace('|', '/') for k in keys) + ' |' for r in rows]
+    return out
+
+
+def markdown(set_name: str, description: str, scores: Sequence[ScenarioScore],
+             costs: Sequence[ProcessCost] = (), pngs: Optional[Dict[str, str]] = None) -> str:
+    lines = [f"# DX scorecard — scenario set '{set_name}'", '']
+    if description:
+        lines += [description, '']
+    lines += ['Times in s after the injection (the earliest onset), at the stamp of the '
+              'message that announced them; classification error = weighted Hamming '
+              'distance of the final candidates to the truth; identification error = '
+              'relative magnitude error (final, and by onset + 50 s). See '
+              'k11_dx/docs/SCORECARD.md.', '', '## Per diagnoser', '']
+    lines += _table(summary_rows(scores))
+    if costs:
+        lines += ['', '## Cost per process (DXC: CPU and memory)', '']
+        lines += _table([{'process': c.label, 'command': f'`{c.command}`',
+                          'runs': str(c.runs), 'mean CPU per run, s': _t(c.mean_cpu_s),
+                          'CPU per simulated hour, s': _t(c.cpu_per_sim_hour_s),
+                          'peak memory, MB': _t(c.max_peak_mb)} for c in costs])
+    lines += ['', '## Per scenario', '']
+    rows = []
+    for s in scores:
+        for m in s.metrics:
+            rows.append({
+                'scenario': s.scenario, 'truth': truth_text(s.truth), 'diagnoser': m.diagnoser,
+                'detection': 'FN' if m.false_negative else _t(m.detection_time_s),
+                'FP': str(m.false_positives), 'isolation': _t(m.isolation_time_s),
+                'identification': _t(m.identification_time_s),
+                'class. error': '—' if math.isnan(m.classification_error)
+                else f'{m.classification_error:.3f}',
+                'ident. error': _pct(m.identification_error),
+                'ident. error @50 s': _pct(m.identification_error_50s),
+                'final': (STATUS_NAMES[m.final_status] if 0 <= m.final_status < 4
+                          else str(m.final_status))
+                + (f': {m.final_candidates}' if m.final_candidates else ''),
+                'contract': str(len(s.contract.get(m.diagnoser, []))),
+            })
+    lines += _table(rows)
+    problems = [(s.scenario, d, line) for s in scores for d, ls in s.contract.items()
+                for line in ls]
+    run_problems = [(s.scenario, line) for s in scores for line in s.run_problems]
+    if problems or run_problems:
+        lines += ['', '## Problems', '']
+        lines += [f'- {sc}: run: {line}' for sc, line in run_problems]
+        lines += [f'- {sc}: diagnoser `{d}`: {line}' for sc, d, line in problems]
+    if pngs:
+        lines += ['', '## Timing diagrams', '']
+        lines += [f'![{sc}]({png})' for sc, png in pngs.items()]
+    return '\n'.join(lines) + '\n'
+
+
+def timing_diagram(path: str, scenario: str, truth: Sequence[FaultInjection],
+                   records_by_diagnoser: Dict[str, Sequence[DiagnosisRecord]],
+                   end_s: float) -> None:
+    """One PNG: per diagnoser three lanes (DETECTED, ISOLATED, IDENTIFIED), filled while
+    its status is at least that; a red line at each onset."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    names = sorted(records_by_diagnoser)
+    onsets = sorted({f.onset_time_s for f in truth})
+    last = max([end_s] + [r.stamp_s for rs in records_by_diagnoser.values() for r in rs
+                          if math.isfinite(r.stamp_s)] + [0.0])
+    lo = max(0.0, (onsets[0] if onsets else 0.0) - 20.0)
+    # Whole run on the left, the seconds after the injection magnified on the right
+    # (sub-second detection differences vanish at the scale of the run).
+    fig, axes = plt.subplots(1, 2, figsize=(11, 1.0 + 0.9 * max(1, len(names))), sharey=True,
+                             gridspec_kw={'width_ratios': [2, 1]})
+    colors = ('#f2b134', '#4d9de0', '#3bb273')
+    yticks, ylabels = [], []
+    for i, name in enumerate(names):
+        base = (len(names) - 1 - i) * 4
+        recs = [r for r in records_by_diagnoser[name] if math.isfinite(r.stamp_s)]
+        for level in (1, 2, 3):
+            y = base + level - 1
+            spans = []
+            for k, r in enumerate(recs):
+                final = k + 1 == len(recs)
+                width = (last if final else recs[k + 1].stamp_s) - r.stamp_s
+                if r.status >= level and (width > 0.0 or final):
+                    spans.append((r.stamp_s, max(width, 0.05)))  # a last-instant one shows
+            for ax in axes:
+                ax.broken_barh(spans, (y + 0.1, 0.8), facecolors=colors[level - 1])
+            yticks.append(y + 0.5)
+            ylabels.append(f'{name}: {STATUS_NAMES[level]}')
+    zoom_lo = (onsets[0] if onsets else 0.0) - 2.0
+    for ax, (x0, x1) in zip(axes, ((lo, max(last, lo + 1.0)),
+                                   (max(0.0, zoom_lo), max(0.0, zoom_lo) + 12.0))):
+        for t in onsets:
+            ax.axvline(t, color='red', lw=1.5)
+        ax.set_xlim(x0, x1)
+        ax.grid(axis='x', alpha=0.3)
+    axes[0].set_yticks(yticks, ylabels, fontsize=8)
+    axes[0].set_xlabel('simulated time, s (red: injection)')
+    axes[1].set_xlabel('the first seconds after the injection, s')
+    fig.suptitle(f'{scenario}: {truth_text(truth)}', fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

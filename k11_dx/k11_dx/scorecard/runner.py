@@ -1,0 +1,121 @@
+"""One scenario through the graph with the diagnosers under test (tools/run_mission.py).
+
+Each diagnoser is ``(PKG, EXE)`` or one command line (a stranger's node runs
+unchanged); the oracle is ``--oracle-diagnosis DELAY_S``. All of them run side by
+side in one run (the n-th as process k11_dx_<n>), and the run folder's
+``diagnoses.jsonl`` is read back. A run that fails is a result with its exit code
+and the tail of its output, never an exception.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Sequence, Union
+
+from . import records as rec
+
+Diagnoser = Union[Sequence[str], str]  # (PKG, EXE) or a command line
+EXIT_USAGE = 2
+
+
+def workspace_root() -> str:
+    """The checkout holding tools/run_mission.py: $K11_ROOT, else above this file."""
+    candidates = [os.environ.get('K11_ROOT', '')]
+    here = os.path.dirname(os.path.realpath(__file__))
+    candidates.append(os.path.dirname(os.path.dirname(os.path.dirname(here))))
+    for root in candidates:
+        if root and os.path.isfile(os.path.join(root, 'tools', 'run_mission.py')):
+            return root
+    raise FileNotFoundError('tools/run_mission.py not found: set K11_ROOT to the checkout')
+
+
+def dx_args(diagnoser: Diagnoser) -> List[str]:
+    """The runner's --dx arguments for one diagnoser."""
+    if isinstance(diagnoser, str):
+        return ['--dx', diagnoser]
+    parts = list(diagnoser)
+    if len(parts) == 1:
+        return ['--dx', parts[0]]
+    if len(parts) == 2 and not any(' ' in p for p in parts):
+        return ['--dx', *parts]
+    return ['--dx', ' '.join(parts)]
+
+
+def process_labels(diagnosers: Sequence[Diagnoser], oracle: bool) -> List[str]:
+    """The run's process labels of the diagnosers, in order (run_mission's naming)."""
+    labels = ['k11_dx' if n == 1 else f'k11_dx_{n}' for n in range(1, len(diagnosers) + 1)]
+    return labels + (['k11_dx_oracle'] if oracle else [])
+
+
+@dataclass
+class RunResult:
+    scenario: str
+    out: str
+    exit_code: int
+    records: List[rec.DiagnosisRecord] = field(default_factory=list)
+    problems: List[str] = field(default_factory=list)
+    info: Dict[str, Any] = field(default_factory=dict)
+    output_tail: str = ''
+    wall_s: float = 0.0
+
+    @property
+    def sim_time_s(self) -> Optional[float]:
+        value = self.info.get('sim_time_s')
+        return float(value) if isinstance(value, (int, float)) else None
+
+
+def build_command(scenario_file: str, out: str, diagnosers: Sequence[Diagnoser],
+                  oracle_delay_s: Optional[float], domain_id: int,
+                  max_sim_time_s: Optional[float] = None, wall_timeout_s: float = 1800.0,
+                  extra: Sequence[str] = ()) -> List[str]:
+    cmd = [sys.executable, os.path.join(workspace_root(), 'tools', 'run_mission.py'),
+           '--scenario', scenario_file, '--out', out, '--force', '--quiet',
+           '--domain-id', str(domain_id), '--wall-timeout', repr(float(wall_timeout_s))]
+    if max_sim_time_s is not None:
+        cmd += ['--max-sim-time', repr(float(max_sim_time_s))]
+    for d in diagnosers:
+        cmd += dx_args(d)
+    if oracle_delay_s is not None:
+        cmd += ['--oracle-diagnosis', repr(float(oracle_delay_s))]
+    return cmd + list(extra)
+
+
+def run_scenario(name: str, scenario_file: str, out: str, diagnosers: Sequence[Diagnoser],
+                 oracle_delay_s: Optional[float], domain_id: int,
+                 max_sim_time_s: Optional[float] = None, wall_timeout_s: float = 1800.0,
+                 extra: Sequence[str] = (), domain_retries: int = 3) -> RunResult:
+    """Run one scenario; a ROS domain found busy is retried on the next ids."""
+    import time
+    start = time.monotonic()
+    for attempt in range(domain_retries + 1):
+        domain = domain_id + attempt
+        cmd = build_command(scenario_file, out, diagnosers, oracle_delay_s, domain,
+                            max_sim_time_s, wall_timeout_s, extra)
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True,
+                                  timeout=wall_timeout_s + 120.0)
+            code, text = proc.returncode, proc.stdout + proc.stderr
+        except subprocess.TimeoutExpired as exc:
+            code = -1
+            text = f'{exc}'
+        if not (code == EXIT_USAGE and 'already carries' in text):
+            break
+    result = RunResult(name, out, code, output_tail='\n'.join(text.splitlines()[-8:]),
+                       wall_s=time.monotonic() - start)
+    info_path = os.path.join(out, 'run_info.json')
+    try:
+        with open(info_path, encoding='utf-8') as handle:
+            result.info = json.load(handle)
+    except (OSError, ValueError) as exc:
+        result.problems.append(f'{name}: no run_info.json ({exc})')
+    if code != 0:
+        result.problems.append(f'{name}: the run exited with code {code}: '
+                               + (result.output_tail.splitlines() or ['(no output)'])[-1])
+    path = os.path.join(out, rec.FILE_NAME)
+    if os.path.exists(path) or code == 0:
+        result.records, problems = rec.load(path)
+        result.problems += problems
+    return result

@@ -1,0 +1,158 @@
+#!/usr/bin/env python3
+"""Score diagnosers with the DXC metrics on a scenario set, through the node graph.
+
+Runs every scenario of the set through tools/run_mission.py with the diagnosers
+side by side (each --dx is a package and executable, or one quoted command line:
+a stranger's node runs unchanged; --oracle adds the ground-truth oracle), reads
+their Diagnosis messages back, checks each stream against the Diagnosis contract,
+and prints and saves (in --out) scorecard.md, scorecard.csv, one timing diagram
+per scenario (timing_<scenario>.png), and the run folders (runs/<scenario>/).
+
+    ./k11 dx-score --oracle --set paper
+    ./k11 dx-score --dx k11_dx qed_node --dx "python3 my_dx.py" --set broad --jobs 2
+
+Exit codes: 0 scored (problems of a diagnoser are lines of the scorecard, not an
+exit code); 1 a run could not be scored at all (see the problems); 2 bad options
+or set file.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import math
+import os
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from typing import Optional, Sequence
+
+TOOLS = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(TOOLS)
+
+
+def parse_args(argv: Sequence[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog='\n\n'.join(__doc__.split('\n\n')[1:]))
+    p.add_argument('--dx', nargs='+', action='append', default=[], metavar='PKG EXE | CMD',
+                   help='a diagnoser to score (repeatable): a package and executable, or one '
+                        'quoted command line')
+    p.add_argument('--oracle', nargs='?', type=float, const=0.0, default=None,
+                   metavar='DELAY_S', help='also score the ground-truth oracle (k11_dx '
+                                           'oracle_node), DELAY_S after onset (default 0)')
+    p.add_argument('--set', default='paper', help='paper | broad | double_fault | a set FILE '
+                                                  '(default: paper)')
+    p.add_argument('--out', default=None, help='output folder (default runs/dx-score_<set>_'
+                                               '<time>); an existing one is refused unless '
+                                               '--force')
+    p.add_argument('--force', action='store_true', help='write into an existing --out')
+    p.add_argument('--jobs', type=int, default=1, help='scenarios run at once (default 1)')
+    p.add_argument('--max-sim-time', type=float, default=None,
+                   help="cap every scenario's simulated time, s (default: the set's)")
+    p.add_argument('--only', action='append', default=[], metavar='SCENARIO',
+                   help='score only this scenario of the set (repeatable)')
+    p.add_argument('--domain-id', type=int, default=None,
+                   help='first ROS domain id (scenario k uses the next free ones; default '
+                        'derived from the process id)')
+    p.add_argument('--wall-timeout', type=float, default=1800.0,
+                   help='wall time limit per scenario run, s')
+    return p.parse_args(argv)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    from k11_dx.scorecard import metrics, records, report, runner, scenario_sets, validator
+
+    if not args.dx and args.oracle is None:
+        print('dx_score: nothing to score: give --dx (repeatable) and/or --oracle',
+              file=sys.stderr)
+        return 2
+    if args.jobs < 1 or (args.oracle is not None and not (math.isfinite(args.oracle)
+                                                          and args.oracle >= 0.0)):
+        print('dx_score: --jobs must be >= 1 and --oracle DELAY_S >= 0', file=sys.stderr)
+        return 2
+    try:
+        sset = scenario_sets.load_set(args.set)
+    except ValueError as exc:
+        print(f'dx_score: {exc}', file=sys.stderr)
+        return 2
+    chosen = [s for s in sset.scenarios if not args.only or s.name in args.only]
+    missing = sorted(set(args.only) - {s.name for s in sset.scenarios})
+    if missing or not chosen:
+        print(f"dx_score: no scenario {missing} in set '{sset.name}' (it has "
+              f"{[s.name for s in sset.scenarios]})", file=sys.stderr)
+        return 2
+    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    out = os.path.abspath(args.out or os.path.join(ROOT, 'runs', f'dx-score_{sset.name}_{stamp}'))
+    if os.path.exists(out) and not args.force:
+        print(f'dx_score: {out} exists: choose another --out, or --force', file=sys.stderr)
+        return 2
+    os.makedirs(os.path.join(out, 'runs'), exist_ok=True)
+    diagnosers = [d[0] if len(d) == 1 else d for d in args.dx]
+    labels = runner.process_labels(diagnosers, args.oracle is not None)
+    commands = [' '.join(d) if not isinstance(d, str) else d for d in diagnosers]
+    commands += (['k11_dx oracle_node'] if args.oracle is not None else [])
+    base_domain = args.domain_id if args.domain_id is not None else 1 + os.getpid() % 60
+    print(f"dx-score: set '{sset.name}' ({len(chosen)} scenario(s)), diagnosers "
+          f"{', '.join(f'{lb} = {c}' for lb, c in zip(labels, commands))}; out {out}",
+          flush=True)
+
+    def one(k_sc):
+        k, sc = k_sc
+        path = scenario_sets.write_scenario(sc, os.path.join(out, 'scenarios'))
+        # Domains spaced so a retry on a busy one never meets another job's.
+        res = runner.run_scenario(sc.name, path, os.path.join(out, 'runs', sc.name),
+                                  diagnosers, args.oracle, (base_domain + 4 * k) % 96 + 1,
+                                  args.max_sim_time, args.wall_timeout)
+        print(f'  {sc.name}: exit {res.exit_code}, {len(res.records)} diagnoses, '
+              f'{res.wall_s:.0f} s wall', flush=True)
+        return sc, res
+
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        results = list(pool.map(one, enumerate(chosen)))
+
+    scores, pngs, failed = [], {}, 0
+    costs = {lb: report.ProcessCost(lb, c) for lb, c in zip(labels, commands)}
+    for sc, res in results:
+        by_name = records.by_diagnoser(res.records)
+        end_s = res.sim_time_s if res.sim_time_s is not None else sc.duration_s
+        expected = ['oracle'] if args.oracle is not None else []
+        ms = metrics.score_all(by_name, sc.name, sc.faults, expected)
+        contract = {name: validator.validate(recs, sc.sensor_rate_hz, end_s)
+                    for name, recs in by_name.items()}
+        problems = list(res.problems)
+        dx_processes = len(labels) - (1 if args.oracle is not None else 0)
+        others = [n for n in by_name if n != 'oracle' or args.oracle is None]
+        if len(others) < dx_processes:
+            problems.append(f'{dx_processes} diagnoser process(es) but only {len(others)} '
+                            f'diagnoser name(s) published ({", ".join(others) or "none"})')
+        if res.exit_code != 0 and not res.records:
+            failed += 1
+        scores.append(report.ScenarioScore(sc.name, sc.faults, ms, contract, problems, end_s))
+        for lb in labels:
+            cost = costs[lb]
+            cpu = (res.info.get('cpu_s') or {}).get(lb)
+            mem = (res.info.get('peak_rss_mb') or {}).get(lb)
+            if isinstance(cpu, (int, float)):
+                cost.runs += 1
+                cost.cpu_s.append(float(cpu))
+                cost.sim_s.append(float(res.info.get('sim_time_s') or 0.0))
+            if isinstance(mem, (int, float)):
+                cost.peak_mb.append(float(mem))
+        png = f'timing_{sc.name}.png'
+        try:
+            report.timing_diagram(os.path.join(out, png), sc.name, sc.faults, by_name, end_s)
+            pngs[sc.name] = png
+        except Exception as exc:  # noqa: BLE001 - a plot never costs the scorecard
+            problems.append(f'timing diagram not drawn: {exc}')
+    text = report.markdown(sset.name, sset.description, scores, list(costs.values()), pngs)
+    with open(os.path.join(out, 'scorecard.md'), 'w', encoding='utf-8') as handle:
+        handle.write(text)
+    with open(os.path.join(out, 'scorecard.csv'), 'w', encoding='utf-8') as handle:
+        handle.write(report.csv_text(scores))
+    print(text)
+    print(f'dx-score: {out}/scorecard.md, scorecard.csv, {len(pngs)} timing diagram(s), runs/')
+    return 1 if failed else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,56 @@
+"""The runner's diagnosis side (ROS-free parts): several --dx side by side, the oracle
+as a process of its own, the diagnoses file and progress lines."""
+import json
+import os
+import sys
+
+TOOLS = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if TOOLS not in sys.path:
+    sys.path.insert(0, TOOLS)
+
+import run_mission  # noqa: E402
+
+
+def _graph(*extra):
+    args = run_mission.parse_args(['--max-sim-time', '30', *extra])
+    scenario_file, _, _, _, _ = run_mission.validate(args)
+    return run_mission.build_graph(args, scenario_file)
+
+
+def test_several_diagnosers_and_the_oracle_each_get_a_process_and_a_sync_place():
+    graph, participants = _graph('--dx', 'k11_lc', 'lc_node', '--dx', 'python3 their_dx.py',
+                                 '--oracle-diagnosis', '0.5')
+    assert participants == ['k11_recorder', 'k11_dx', 'k11_dx_2', 'k11_dx_oracle']
+    assert graph.process('k11_dx').node_name == 'k11_dx'
+    # The second diagnoser's command line gets its own node (and participant) name.
+    assert graph.process('k11_dx_2').cmd == ('python3', 'their_dx.py', '--ros-args', '-r',
+                                             '__node:=k11_dx_2')
+    oracle = graph.process('k11_dx_oracle')
+    assert (oracle.package, oracle.executable) == ('k11_dx', 'oracle_node')
+    assert ('delay_s', 0.5) in oracle.parameters
+    assert 'k11_dx_oracle' in graph.args['sync_participants']
+    assert graph.args['truth_rate_hz'] == '4.0'
+
+
+def test_no_sync_dx_drops_every_diagnoser_from_the_sync_point_but_not_the_oracle():
+    _, participants = _graph('--dx', 'python3 a.py', '--dx', 'python3 b.py', '--no-sync', 'dx',
+                             '--oracle-diagnosis', '0')
+    assert participants == ['k11_recorder', 'k11_dx_oracle']
+
+
+def test_the_diagnoses_file_is_grouped_by_diagnoser_and_reads_back():
+    from k11_dx.scorecard import records
+    rec = {'diagnoser': 'qed', 'stamp_s': 50.25, 'status': 3, 'detection_time_s': 50.1,
+           'isolation_time_s': 50.25, 'candidates': [
+               {'fault_id': 'parasitic_load', 'weight': 1.0, 'magnitude': 0.1,
+                'magnitude_std': None}]}
+    nominal = {'diagnoser': 'oracle', 'stamp_s': 0.0, 'status': 0, 'detection_time_s': None,
+               'isolation_time_s': None, 'candidates': []}
+    text = run_mission.diagnoses_jsonl({'qed': [rec], 'oracle': [nominal]})
+    lines = text.splitlines()
+    assert [json.loads(line)['diagnoser'] for line in lines] == ['oracle', 'qed']
+    back = records.from_json(lines[1])
+    assert back.status == 3 and back.candidates[0].magnitude == 0.1
+    line = run_mission.diagnosis_line(rec)
+    assert 'dx qed: IDENTIFIED' in line and 'parasitic_load 0.1 (w 1.00)' in line
+    assert '50.25 s' in line
