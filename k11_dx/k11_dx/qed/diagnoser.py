@@ -1,0 +1,300 @@
+"""QedDiagnoser: residuals -> Z-test symbols -> event-based isolation -> identification."""
+from __future__ import annotations
+
+import math
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+
+from k11_core.faults import WHEELS
+from k11_core.lc.diagnosis import Candidate
+from k11_core.rover import RoverParameters
+
+from .. import core
+from . import observers as O
+from .config import QedConfig
+from .identification import Estimator
+from .isolation import Isolator
+from .signatures import ABRUPT, FLAT_CHANNELS, PROGRESSIVE
+from .symbols import Trend, ZTest, deviations
+
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+_DEFAULT_PARAMS = RoverParameters.default()
+_DEFAULT_CONFIG = QedConfig()
+
+
+def _raw_vector(r) -> np.ndarray:
+    """The FLAT_CHANNELS of a reading, in that order."""
+    return np.concatenate(([r.bus_current_a], r.motor_current_a, r.wheel_speed_rad_s,
+                           r.motor_temperature_degc, r.cell_voltage_v,
+                           r.cell_temperature_degc, r.gyro_rad_s, r.accel_m_s2, r.mag_ut,
+                           [r.gps_latitude_deg, r.gps_longitude_deg, r.gps_altitude_m]))
+
+
+class QedDiagnoser:
+    """The QED diagnoser core (``k11_dx.core.DiagnoserCore``)."""
+
+    name = 'qed'
+
+    def __init__(self, params: RoverParameters = _DEFAULT_PARAMS,
+                 config: QedConfig = _DEFAULT_CONFIG) -> None:
+        self.p = params
+        self.cfg = config
+        self.obs = O.Observers(params)
+        self.sigma0, self.corr, colored = O.noise_sigmas(params)
+        self.z = ZTest(O.N_RES, self.sigma0, self.corr, config,
+                       colored * config.colored_noise_factor)
+        self.iso = Isolator(config)
+        self._state = core.DiagnosisState(stamp_s=math.nan)
+        self._last_stamp = math.nan
+        self._stale_count = 0
+        self._missing: Tuple[str, ...] = ()
+        self._no_command = False
+        self._settle_until = np.full(O.N_RES, -math.inf)
+        n = len(FLAT_CHANNELS)
+        self._flat_last = np.full(n, np.nan)
+        self._flat_run = np.zeros(n)
+        hold = np.ones(n)
+        hold[-3:] = round(params.rate_gyro_hz / params.rate_gps_hz)
+        self._flat_need = config.flat_run_samples * hold
+        self._trends: Dict[int, Trend] = {}
+        self._est: Dict[str, Estimator] = {}
+        self._decided = False
+        self._jump = False
+        self._contra: Dict[str, int] = {}
+        self._last_emit = -math.inf
+        self._emitted: Dict[str, float] = {}
+        self.events: List[Tuple[float, str]] = self.iso.log
+
+    # ------------------------------------------------------------------ API
+    def state(self) -> core.DiagnosisState:
+        return self._state
+
+    def health(self) -> Tuple[int, str]:
+        if self._stale_count > 0 and self._stale_count * self.cfg.sample_period_s >= \
+                self.cfg.stale_after_s:
+            return STALE, f'stream stale: {self._stale_count} samples without a new stamp'
+        msgs = []
+        if self._missing:
+            shown = ', '.join(self._missing[:6]) + (' ...' if len(self._missing) > 6 else '')
+            msgs.append(f'{len(self._missing)} channels missing (NaN): {shown}')
+        if self._no_command:
+            msgs.append('wheel command missing')
+        if msgs:
+            return WARN, '; '.join(msgs)
+        return OK, f'{self._state.status_name}, {len(self._state.candidates)} candidates'
+
+    def update(self, reading, command_rad_s) -> Optional[core.DiagnosisState]:
+        t = float(reading.stamp_s)
+        if not math.isfinite(t) or (math.isfinite(self._last_stamp) and t <= self._last_stamp):
+            self._stale_count += 1
+            return None
+        dt = self.cfg.sample_period_s
+        gap = False
+        if math.isfinite(self._last_stamp):
+            dt = t - self._last_stamp
+            gap = dt > self.cfg.gap_factor * self.cfg.sample_period_s
+        self._last_stamp = t
+        self._stale_count = 0
+        cmd = np.asarray(command_rad_s, dtype=float).reshape(-1)
+        self._no_command = cmd.size != 4 or not np.all(np.isfinite(cmd))
+        raw = _raw_vector(reading)
+        nan = ~np.isfinite(raw)
+        self._missing = tuple(c for c, m in zip(FLAT_CHANNELS, nan) if m) if nan.any() else ()
+        if nan.all():
+            self._stale_count += 1
+            return None
+        r = self.obs.residuals(reading, min(dt, 10.0))
+        # stateful observers re-settle after a gap or a missing input
+        bad = ~np.isfinite(r)
+        if gap:
+            self.z.invalidate(np.ones(O.N_RES, dtype=bool))
+            self._settle_until[:] = t + self.cfg.settle_s
+        for i in O.STATEFUL:
+            if bad[i]:
+                self._settle_until[i] = t + self.cfg.settle_s
+        settling = self._settle_until > t
+        if settling.any():
+            r = np.where(settling, np.nan, r)
+            came_back = settling & ~bad
+            if came_back.any() and not self.z.frozen:
+                self.z.invalidate(came_back & (self._settle_until - t
+                                               > self.cfg.settle_s - 1.5 * dt))
+        zz = self.z.push(r)
+        idx, signs, win = deviations(zz, self.cfg.z_threshold)
+        events = {int(i): int(s) for i, s in zip(idx, signs)}
+        events.update(self._flat_events(raw))
+        changed = False
+        if not self.iso.detected:
+            if events:
+                self.z.freeze()
+                self.iso.detect(t, events)
+                n_det = int(max(self.z.windows[win])) if len(win) else 1
+                self.iso.detect_window_s = n_det * self.cfg.sample_period_s
+                self._start_trends(t, events)
+                changed = True
+        else:
+            changed |= self.iso.add_events(t, events)
+            for e in events:
+                if e < O.N_RES and e not in self._trends:
+                    self._trends[e] = Trend(t)
+            changed |= self._decide(t, r, zz)
+            if any(c.fault_id.startswith('sensor_stuck:') for c in self.iso.candidates):
+                since = (t - self.iso.t_detect) / self.cfg.sample_period_s - 0.5
+                moving = {c for c, n in zip(FLAT_CHANNELS, self._flat_run) if n < since}
+                changed |= self.iso.refute_stuck(t, moving)
+            changed |= self._controller_checks(t, reading)
+            changed |= self.iso.check_required(t)
+        if self.iso.detected:
+            self._pruned_now = False
+            self._identify(t, reading, r, cmd)
+            changed |= self._pruned_now
+        return self._emit(t, changed)
+
+    # ------------------------------------------------------------ internals
+    def _flat_events(self, raw: np.ndarray) -> Dict[int, int]:
+        run = self._flat_run
+        run += 1.0
+        run[raw != self._flat_last] = 0.0     # NaN != NaN: a missing reading resets too
+        self._flat_last = raw
+        if not (run >= self._flat_need).any():
+            return {}
+        hit = np.nonzero(run >= self._flat_need)[0]
+        return {O.N_RES + int(i): 1 for i in hit}
+
+    def _start_trends(self, t: float, events: Dict[int, int]) -> None:
+        self._trends = {e: Trend(t) for e in events if e < O.N_RES}
+
+    def _decide(self, t: float, r: np.ndarray, zz: np.ndarray) -> bool:
+        mean, sigma = self.z.baseline()
+        for e, tr in self._trends.items():
+            tr.add(t, r[e] - mean[e])
+        if t <= self.iso.t_detect + 3.5 * self.cfg.sample_period_s:
+            # a jump: single samples far beyond the 1-sample threshold right after
+            # detection cannot be the start of a ramp that only just crossed it
+            z1 = np.abs(zz[0])
+            first = [e for e in self.iso.observed if e < O.N_RES]
+            if first and z1[first].max() > self.cfg.jump_factor * self.cfg.z_threshold:
+                self._jump = True
+        wait = max(self.cfg.decision_window_s,
+                   self.cfg.decision_window_factor * self.iso.detect_window_s)
+        if self._decided or t < self.iso.t_detect + wait:
+            return False
+        self._decided = True
+        first = [e for e in self.iso.observed if e in self._trends
+                 and self._trends[e].t0 <= self.iso.t_detect]
+        if not first or self._jump:  # a flat event alone: nothing grows, an abrupt change
+            return self.iso.decide(t, ABRUPT)
+        progressive = False
+        for e in first:
+            fit = self._trends[e].fit(float(sigma[e]))
+            if fit is None:
+                continue
+            level, b, se = fit
+            sgn = self.iso.observed[e]
+            span = t - self._trends[e].t0
+            growth = b * span * sgn
+            if abs(b) > self.cfg.z_slope * se and growth > \
+                    self.cfg.progressive_growth_ratio * abs(level):
+                progressive = True
+        return self.iso.decide(t, PROGRESSIVE if progressive else ABRUPT)
+
+    def _controller_checks(self, t: float, reading) -> bool:
+        """A disabled controller draws only its logic supply; a zero-commanded wheel is
+        (nearly) stopped while its mate turns. Candidates that the readings contradict
+        for controller_check_samples in a row are dropped."""
+        if t < self.iso.t_detect + self.cfg.controller_check_delay_s:
+            return False
+        ids = [s.fault_id for s in self.iso.candidates
+               if s.fault_id.startswith('motor_controller_')]
+        if not ids:
+            return False
+        i = np.asarray(reading.motor_current_a, dtype=float)
+        w_s = np.asarray(reading.wheel_speed_rad_s, dtype=float)
+        cells = np.asarray(reading.cell_voltage_v, dtype=float)
+        v_bus = float(np.nansum(cells)) / 2.0
+        i_q = self.p.controller_quiescent_power_w / max(v_bus, 1.0)
+        out = set()
+        for fid in ids:
+            mode, wheel = fid.split(':')
+            w = WHEELS.index(wheel)
+            mate = w - 2 if w >= 2 else w + 2
+            if mode == 'motor_controller_disabled':
+                bad = abs(i[w] - i_q) > self.cfg.disabled_current_tol_a
+            else:
+                bad = abs(w_s[mate]) > 0.5 and abs(w_s[w]) > 0.2 * abs(w_s[mate])
+            n = self._contra.get(fid, 0) + 1 if bad else 0
+            self._contra[fid] = n
+            if n >= self.cfg.controller_check_samples:
+                out.add(fid)
+        return self.iso.prune(t, out, 'controller check') if out else False
+
+    def _identify(self, t: float, reading, r: np.ndarray, cmd: np.ndarray) -> None:
+        mean, _ = self.z.baseline()
+        dev = r - mean
+        cells = np.asarray(reading.cell_voltage_v, dtype=float)
+        v_bus = self.obs.pack_voltage(cells) / 2.0 if np.all(np.isfinite(cells)) else math.nan
+        alive = {s.fault_id for s in self.iso.candidates}
+        for s in self.iso.candidates:
+            if s.fault_id not in self._est:
+                self._est[s.fault_id] = Estimator(s, self.p, self.cfg, self.z.f_sigma,
+                                                  self.iso.t_detect)
+        for fid in list(self._est):
+            if fid not in alive:
+                del self._est[fid]
+        use_cmd = cmd if not self._no_command else np.full(4, np.nan)
+        implausible = set()
+        for fid, est in self._est.items():
+            est.add(t, reading, dev, use_cmd, v_bus)
+            if not est.plausible():
+                implausible.add(fid)
+        if implausible and self.iso.prune(t, implausible, 'implausible magnitude'):
+            self._pruned_now = True
+
+    def _emit(self, t: float, changed: bool) -> Optional[core.DiagnosisState]:
+        if not self.iso.detected:
+            if self._state.status != core.NOMINAL or not math.isfinite(self._state.stamp_s):
+                self._state = core.DiagnosisState(stamp_s=t)
+                return self._state if self._state.status != core.NOMINAL else None
+            return None
+        cands = self.iso.candidates
+        estimates = {s.fault_id: self._est[s.fault_id].estimate() if s.fault_id in self._est
+                     else (math.nan, math.nan, 0) for s in cands}
+        isolated = self.iso.isolated()
+        identified = isolated and all(math.isfinite(m) and n >= self.cfg.min_ident_samples
+                                      for m, _, n in estimates.values())
+        status = core.IDENTIFIED if identified else (core.ISOLATED if isolated
+                                                     else core.DETECTED)
+        old = self._state
+        ids = tuple(s.fault_id for s in cands)
+        old_ids = tuple(c.fault_id for c in old.candidates)
+        structural = changed or status != old.status or ids != old_ids
+        if not structural:
+            if t - self._last_emit < self.cfg.emit_period_s:
+                return None
+            moved = any(_moved(self._emitted.get(f), m, self.cfg.emit_rel_change)
+                        for f, (m, _, _) in estimates.items())
+            if not moved:
+                return None
+        w = 1.0 / len(cands) if cands else 0.0
+        candidates = tuple(Candidate(f, float(m), w, float(sd))
+                           for f, (m, sd, _) in estimates.items())
+        iso_t = old.isolation_time_s
+        if status >= core.ISOLATED and (old.status < core.ISOLATED or ids != old_ids):
+            iso_t = t
+        elif status < core.ISOLATED:
+            iso_t = math.nan
+        self._state = core.DiagnosisState(stamp_s=t, status=status,
+                                          detection_time_s=self.iso.t_detect,
+                                          isolation_time_s=iso_t, candidates=candidates)
+        self._last_emit = t
+        self._emitted = {f: m for f, (m, _, _) in estimates.items()}
+        return self._state
+
+
+def _moved(old: Optional[float], new: float, rel: float) -> bool:
+    if old is None:
+        return True
+    if not (math.isfinite(old) and math.isfinite(new)):
+        return math.isfinite(old) != math.isfinite(new)
+    return abs(new - old) > rel * max(abs(old), 1e-9)
