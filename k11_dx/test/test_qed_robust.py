@@ -75,3 +75,15 @@ def test_stuck_channel_isolated():
     assert st.status == core.IDENTIFIED
     assert [c.fault_id for c in st.candidates] == ['sensor_stuck:motor_temperature_BL']
     assert 60.0 <= st.detection_time_s <= 63.0
+
+
+def test_an_estimate_outside_the_catalogue_range_identifies_nothing():
+    """A negative parasitic current (the double fault's masking bias drives it there) is
+    no identification: the message must keep the catalogue's allowed range."""
+    import math
+
+    from k11_dx.qed.diagnoser import _within_catalogue
+    m, sd, n = _within_catalogue('parasitic_load', (-0.0067, 0.001, 40))
+    assert math.isnan(m) and math.isnan(sd) and n == 40
+    assert _within_catalogue('parasitic_load', (0.099, 0.001, 40)) == (0.099, 0.001, 40)
+    assert _within_catalogue('sensor_bias:cell_voltage_01', (-0.3, 0.01, 9))[0] == -0.3

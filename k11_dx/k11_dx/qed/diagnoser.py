@@ -7,6 +7,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from k11_core.faults import WHEELS
+from k11_core.lc.controllers import parse_fault_id_cached
 from k11_core.lc.diagnosis import Candidate
 from k11_core.rover import RoverParameters
 
@@ -258,8 +259,8 @@ class QedDiagnoser:
                 return self._state if self._state.status != core.NOMINAL else None
             return None
         cands = self.iso.candidates
-        estimates = {s.fault_id: self._est[s.fault_id].estimate() if s.fault_id in self._est
-                     else (math.nan, math.nan, 0) for s in cands}
+        estimates = {s.fault_id: _within_catalogue(s.fault_id, self._est[s.fault_id].estimate())
+                     if s.fault_id in self._est else (math.nan, math.nan, 0) for s in cands}
         isolated = self.iso.isolated()
         identified = isolated and all(math.isfinite(m) and n >= self.cfg.min_ident_samples
                                       for m, _, n in estimates.values())
@@ -290,6 +291,17 @@ class QedDiagnoser:
         self._last_emit = t
         self._emitted = {f: m for f, (m, _, _) in estimates.items()}
         return self._state
+
+
+def _within_catalogue(fault_id: str, estimate):
+    """An estimate outside the catalogue's allowed range (e.g. a negative parasitic
+    current) identifies nothing: NaN magnitude, so the candidate is not IDENTIFIED and
+    the message keeps the contract."""
+    m, sd, n = estimate
+    lo, hi = parse_fault_id_cached(fault_id).mode.allowed_range
+    if math.isfinite(m) and not lo <= m <= hi:
+        return math.nan, math.nan, n
+    return m, sd, n
 
 
 def _moved(old: Optional[float], new: float, rel: float) -> bool:
