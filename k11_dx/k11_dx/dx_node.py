@@ -21,7 +21,6 @@ every run.
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Callable, Dict, List, Optional
 
 import numpy as np
@@ -79,10 +78,8 @@ def diagnosis_msg(state: DiagnosisState, diagnoser: str) -> Diagnosis:
     """A k11_msgs/Diagnosis from a core's DiagnosisState (NaN times -> zero stamps)."""
     msg = Diagnosis(diagnoser=diagnoser, status=int(state.status))
     msg.header.stamp = seconds_to_time(state.stamp_s)
-    if math.isfinite(state.detection_time_s):
-        msg.detection_time = seconds_to_time(state.detection_time_s)
-    if math.isfinite(state.isolation_time_s):
-        msg.isolation_time = seconds_to_time(state.isolation_time_s)
+    msg.detection_time = seconds_to_time(state.detection_time_s)     # NaN -> zero time
+    msg.isolation_time = seconds_to_time(state.isolation_time_s)
     msg.candidates = [FaultCandidate(fault_id=c.fault_id, magnitude=float(c.magnitude),
                                      magnitude_std=float(c.magnitude_std),
                                      weight=float(c.weight)) for c in state.candidates]

@@ -15,13 +15,14 @@ from typing import List, Optional
 from rclpy.node import Node
 
 from k11_conversions import topics
-from k11_conversions.convert import seconds_to_time, time_to_seconds
+from k11_conversions.convert import time_to_seconds
 from k11_conversions.node_main import quiet_subscription, run_node
 from k11_conversions.params import Param, ParameterError, declare_parameters
 from k11_conversions.sync import SyncParticipant
-from k11_msgs.msg import Diagnosis, FaultCandidate, GroundTruth
+from k11_msgs.msg import Diagnosis, GroundTruth
 
 from .core import DiagnosisState
+from .dx_node import diagnosis_msg
 from .oracle import OracleCore, TrueFault
 
 PARAMETERS = (
@@ -30,17 +31,6 @@ PARAMETERS = (
     Param('sync', True, "Join the sync point (a reproducible run) under this node's name; "
           'false: publish as ground truth arrives'),
 )
-
-
-def state_to_msg(state: DiagnosisState, diagnoser: str) -> Diagnosis:
-    msg = Diagnosis(diagnoser=diagnoser, status=int(state.status))
-    msg.header.stamp = seconds_to_time(state.stamp_s)
-    msg.detection_time = seconds_to_time(state.detection_time_s)
-    msg.isolation_time = seconds_to_time(state.isolation_time_s)
-    msg.candidates = [FaultCandidate(fault_id=c.fault_id, magnitude=float(c.magnitude),
-                                     magnitude_std=float(c.magnitude_std),
-                                     weight=float(c.weight)) for c in state.candidates]
-    return msg
 
 
 class OracleNode(Node):
@@ -92,7 +82,7 @@ class OracleNode(Node):
             self._publish(state)
 
     def _publish(self, state: DiagnosisState) -> None:
-        msg = state_to_msg(state, self.core.name)
+        msg = diagnosis_msg(state, self.core.name)
         if self.sync is not None:
             self.sync.publish(self._pub, msg, topics.DIAGNOSIS)
         else:

@@ -30,7 +30,8 @@ def batches(faults, duration_s, seed=3):
 @pytest.mark.parametrize('executable,name', [('qed_node', 'qed'), ('mmae_node', 'mmae')])
 def test_the_node_diagnoses_a_parasitic_load_from_the_batches(start_node, probe, executable,
                                                               name):
-    node = start_node('k11_dx', executable, {'use_sim_time': False})
+    node = start_node('k11_dx', executable, {'use_sim_time': False,
+                                             'diagnostics_period_s': 0.2})
     diagnoses = probe.collect(Diagnosis, topics.DIAGNOSIS, topics.LATCHED_READER_QOS)
     status = probe.collect(DiagnosticArray, '/diagnostics', 10)
     pub = probe.node.create_publisher(SensorsBatch, topics.SENSORS_BATCH, topics.BATCH_QOS)
@@ -38,12 +39,18 @@ def test_the_node_diagnoses_a_parasitic_load_from_the_batches(start_node, probe,
                             timeout_s=30.0), node.output()
     assert diagnoses[0].status == Diagnosis.STATUS_NOMINAL and diagnoses[0].diagnoser == name
     fault = FaultInjection.checked('parasitic_load', 0.1, ONSET_S)
+    def samples_seen():
+        values = {kv.key: kv.value for kv in status[-1].status[0].values} if status else {}
+        return int(values.get('samples', 0))
+
     sent = 0
     for msg in batches([fault], 90.0):
         pub.publish(msg)
         sent += 1
-        # pace the batches as the sync point does (one per block): the node's queue is short
-        probe.spin_until(lambda: False, timeout_s=0.15)
+        # Pace the batches as the sync point does: the node's queue holds 10 of them, so
+        # never run more than 5 ahead of what it reports having taken (a loaded machine).
+        probe.spin_until(lambda: samples_seen() >= 20 * (sent - 5), timeout_s=30.0)
+        probe.spin_until(lambda: False, timeout_s=0.02)
 
     def identified():
         return any(d.status == Diagnosis.STATUS_IDENTIFIED and any(
