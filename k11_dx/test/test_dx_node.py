@@ -49,7 +49,7 @@ def test_the_node_diagnoses_a_parasitic_load_from_the_batches(start_node, probe,
         sent += 1
         # Pace the batches as the sync point does: the node's queue holds 10 of them, so
         # never run more than 5 ahead of what it reports having taken (a loaded machine).
-        probe.spin_until(lambda: samples_seen() >= 20 * (sent - 5), timeout_s=30.0)
+        probe.spin_until(lambda n=sent: samples_seen() >= 20 * (n - 5), timeout_s=30.0)
         probe.spin_until(lambda: False, timeout_s=0.02)
 
     def identified():
