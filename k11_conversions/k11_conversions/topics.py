@@ -40,6 +40,13 @@ COMMAND_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=10,
 LATCHED_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=1,
                          reliability=QoSReliabilityPolicy.RELIABLE,
                          durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+# Latched streams whose writer may publish several messages within one sync block
+# (a diagnoser: each change of its diagnosis): a KEEP_LAST 1 writer may replace a
+# sample before every reliable reader has it, and the sync point counts every one,
+# so the writer keeps 100. A late joiner then gets up to the last 100, in order.
+LATCHED_HISTORY_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=100,
+                                 reliability=QoSReliabilityPolicy.RELIABLE,
+                                 durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 # Mirrors for visualisation tools: best effort, like sensor_msgs drivers.
 MIRROR_QOS = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=10,
                         reliability=QoSReliabilityPolicy.BEST_EFFORT,

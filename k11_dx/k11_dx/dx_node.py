@@ -104,7 +104,8 @@ class DxNode(Node):
         self._last_sample_t: Optional[float] = None
         self._pending = None           # (stamp, reading) waiting for its command (stream)
         self._held_command = np.zeros(4)
-        self._pub = self.create_publisher(Diagnosis, topics.DIAGNOSIS, topics.LATCHED_QOS)
+        self._pub = self.create_publisher(Diagnosis, topics.DIAGNOSIS,
+                                          topics.LATCHED_HISTORY_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         quiet = quiet_subscription()
         inputs: List[str] = []

@@ -43,7 +43,8 @@ class OracleNode(Node):
         except ValueError as exc:
             raise ParameterError(f"parameter 'delay_s': {exc}") from None
         self._pending: List[GroundTruth] = []
-        self._pub = self.create_publisher(Diagnosis, topics.DIAGNOSIS, topics.LATCHED_QOS)
+        self._pub = self.create_publisher(Diagnosis, topics.DIAGNOSIS,
+                                          topics.LATCHED_HISTORY_QOS)
         self.sync: Optional[SyncParticipant] = None
         if cfg['sync']:
             self.sync = SyncParticipant(self, self.get_name(), (topics.GROUND_TRUTH,),
