@@ -122,3 +122,12 @@ def test_bad_input_no_false_isolation():
             assert dx.health()[0] == 3
     assert dx.state().status == NOMINAL
     assert dx.health()[0] == 0
+
+
+def test_no_false_alarm_at_the_start_of_a_slow_nominal_run():
+    """The broad set's nominal seed 13 at 0.3 m/s: before the warm-up, the wheel bank
+    took the start from rest for a friction fault at 1 s."""
+    dx = MmaeDiagnoser()
+    states = [st for s in mission_stream(seed=13, duration_s=40.0, cruise_speed_m_s=0.3)
+              if (st := dx.update(s.reading, s.command_rad_s)) is not None]
+    assert all(s.status == 0 for s in states), [(s.stamp_s, s.status_name) for s in states]

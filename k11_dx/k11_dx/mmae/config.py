@@ -23,6 +23,12 @@ class MmaeConfig:
     """Cap, nats, on how far one sample can move a hypothesis against the leader: one
     outlier (a glitch, a model transient) cannot decide a diagnosis alone."""
 
+    warmup_s: float = 5.0
+    """From the first sample the filters run but keep no evidence for this long (the
+    weights stay at the prior): they converge from their initial covariance while the
+    rover starts from rest. Without it an unconverged wheel filter took the start of a
+    nominal run at 0.3 m/s (seed 13 of the broad set) for a friction fault at 1 s."""
+
     # --- decisions (per bank) ---
     detect_nominal_weight: float = 1e-3
     """DETECTED when the nominal weight falls below this ..."""

@@ -129,6 +129,7 @@ class MmaeDiagnoser:
         self.tau_ref = self.axle.torque_nm(self.axle.reference_speed_rad_s)
         self.decisions = {'power': _Decision(), 'cells': _Decision(), 'wheels': _Decision()}
         self._last_t = math.nan
+        self._t_first = math.nan      # stamp of the first sample (the warm-up)
         self._last_w = np.full(4, np.nan)
         self._last_u = 0.0
         self._last_vbus = math.nan
@@ -182,6 +183,11 @@ class MmaeDiagnoser:
         trusted, d = self._cells_step(v)
         self._power_step(v, trusted, im, bus, dt, gap)
         self._wheel_step(v, im, ws, gyro, bus, dt, gap)
+        if not math.isfinite(self._t_first):
+            self._t_first = t
+        if t - self._t_first < self.cfg.warmup_s:
+            for bank in (self.power, self.cells, self.wheels):
+                bank.reset_to_prior()
         return self._decide(t)
 
     # ------------------------------------------------------------------ cells

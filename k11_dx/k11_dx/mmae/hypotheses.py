@@ -44,8 +44,13 @@ class HypothesisBank:
         w = np.full(n, prior_fault_weight)
         w[self.index[NOMINAL]] = max(1.0 - prior_fault_weight * (n - 1), 1e-12)
         self.log_w = np.log(w)
+        self._prior_log_w = self.log_w.copy()
         self.log_floor = float(log_floor)
         self.max_step = float(max_step)
+
+    def reset_to_prior(self) -> None:
+        """Forget the evidence gathered so far (the weights go back to the prior)."""
+        self.log_w = self._prior_log_w.copy()
 
     def update(self, log_lik: np.ndarray) -> None:
         """Bayes' rule with the floor; NaN entries (no evidence) change nothing."""
