@@ -7,13 +7,12 @@ The stream is generated first (not timed), then each update() is timed alone.
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 
 from k11_core.faults import FaultInjection
 from k11_dx.mmae import MmaeDiagnoser
-from k11_dx.stream import mission_stream
+from k11_dx.stream import mission_stream, per_sample_cost_us
 
 
 def main() -> None:
@@ -26,12 +25,7 @@ def main() -> None:
     faults = [FaultInjection.checked(a.fault, a.magnitude, 50.0)] if a.fault else []
     samples = list(mission_stream(faults=faults, seed=a.seed, duration_s=a.duration))
     dx = MmaeDiagnoser()
-    cost = np.empty(len(samples))
-    for k, s in enumerate(samples):
-        t0 = time.perf_counter()
-        dx.update(s.reading, s.command_rad_s)
-        cost[k] = time.perf_counter() - t0
-    us = cost * 1e6
+    us = per_sample_cost_us(dx, samples)
     print(f'mmae: {len(samples)} samples, per sample median {np.median(us):.0f} us, '
           f'p99 {np.percentile(us, 99):.0f} us, max {us.max():.0f} us; '
           f'final status {dx.state().status_name}')

@@ -8,13 +8,12 @@ sample's update is timed with perf_counter_ns. Usage:
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 
 from k11_core.faults import FaultInjection
 from k11_dx.qed import QedDiagnoser
-from k11_dx.stream import mission_stream
+from k11_dx.stream import mission_stream, per_sample_cost_us
 
 
 def main() -> None:
@@ -29,11 +28,7 @@ def main() -> None:
         faults = [FaultInjection.checked(fid, float(mag), float(onset))]
     samples = list(mission_stream(faults=faults, seed=a.seed, duration_s=a.duration_s))
     dx = QedDiagnoser()
-    dt = np.empty(len(samples))
-    for k, s in enumerate(samples):
-        t0 = time.perf_counter_ns()
-        dx.update(s.reading, s.command_rad_s)
-        dt[k] = (time.perf_counter_ns() - t0) * 1e-3
+    dt = per_sample_cost_us(dx, samples)
     warm = dt[200:] if dt.size > 400 else dt
     print(f'QED update: {warm.size} samples ({a.duration_s:.0f} s, seed {a.seed}'
           f'{", " + a.fault if a.fault else ""}): median {np.median(warm):.1f} us, '

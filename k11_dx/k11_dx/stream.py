@@ -9,6 +9,7 @@ false-alarm runs and the benchmarks (at simulator speed, no ROS).
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Iterator, Optional, Sequence
 
@@ -61,3 +62,14 @@ def mission_stream(faults: Sequence[FaultInjection] = (), seed: int = 1,
         if status.state == 'finished' or any(e.name == 'bms_cutoff' for e in sim.eol_events):
             return
         sim.step(command, STEP_S)
+
+
+def per_sample_cost_us(core, samples: Sequence[Sample]) -> np.ndarray:
+    """Wall time of ``core.update`` for each sample, in microseconds (the diagnosers'
+    benchmarks)."""
+    cost = np.empty(len(samples))
+    for k, s in enumerate(samples):
+        t0 = time.perf_counter_ns()
+        core.update(s.reading, s.command_rad_s)
+        cost[k] = (time.perf_counter_ns() - t0) * 1e-3
+    return cost

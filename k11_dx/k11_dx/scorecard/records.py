@@ -11,8 +11,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
-NOMINAL, DETECTED, ISOLATED, IDENTIFIED = 0, 1, 2, 3
-STATUS_NAMES = ('NOMINAL', 'DETECTED', 'ISOLATED', 'IDENTIFIED')
+from ..core import DETECTED, IDENTIFIED, ISOLATED, NOMINAL, STATUS_NAMES  # noqa: F401 (re-exported)
+
 FILE_NAME = 'diagnoses.jsonl'
 
 

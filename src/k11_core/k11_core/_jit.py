@@ -11,7 +11,6 @@ package they import, transitively (``__pycache__/numba-<digest>`` beside it, or
 under ``NUMBA_CACHE_DIR`` when that is set): a change to any of them starts a fresh
 cache; other modules can change without a recompile.
 """
-import ast
 import hashlib
 import os
 import re
@@ -20,6 +19,8 @@ import tempfile
 
 _HERE = os.path.dirname(os.path.abspath(__file__))
 _KERNEL_MARK = re.compile(r'^\s*@\s*(\w+\.)?njit\b', re.M)
+# from (dots)(module) import (names): one name list, or a parenthesised one over lines
+_IMPORT_FROM = re.compile(r'^\s*from\s+(\.*)([\w.]*)\s+import\s+(\([^)]*\)|[^\n#]+)', re.M)
 
 
 def _module_file(parts):
@@ -32,27 +33,27 @@ def _module_file(parts):
 
 def _local_imports(path):
     """The files of this package that ``path`` imports (relative imports and
-    ``k11_core.`` ones)."""
+    ``k11_core.`` ones, wherever they stand). Read with a regular expression, not
+    ``ast``: this runs at every start-up, and parsing cost tens of ms."""
     rel = os.path.relpath(os.path.dirname(path), _HERE)
     here = [] if rel == '.' else rel.split(os.sep)
-    with open(path, 'rb') as fh:
-        tree = ast.parse(fh.read())
+    with open(path, encoding='utf-8') as fh:
+        text = fh.read()
     found = []
-    for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom):
-            if node.level:
-                pkg = here[:len(here) - (node.level - 1)] if node.level > 1 else list(here)
-            elif node.module and node.module.split('.')[0] == 'k11_core':
-                pkg = []
-            else:
-                continue
-            mod = (node.module or '').split('.')
-            if not node.level:
-                mod = mod[1:]
-            parts = pkg + [m for m in mod if m]
-            # `from . import kernels` names a module; the package __init__ is not a source
-            candidates = ([parts] if node.module else []) + [parts + [a.name] for a in node.names]
-            found += [p for p in map(_module_file, candidates) if p]
+    for dots, module, names in _IMPORT_FROM.findall(text):
+        if dots:
+            level = len(dots)
+            pkg = here[:len(here) - (level - 1)] if level > 1 else list(here)
+            mod = module.split('.') if module else []
+        elif module.split('.')[0] == 'k11_core':
+            pkg, mod = [], module.split('.')[1:]
+        else:
+            continue
+        parts = pkg + [m for m in mod if m]
+        names = [n.split(' as ')[0].strip() for n in names.strip('()').split(',')]
+        # `from . import kernels` names a module; the package __init__ is not a source
+        candidates = ([parts] if module else []) + [parts + [n] for n in names if n]
+        found += [p for p in map(_module_file, candidates) if p]
     return found
 
 

@@ -114,7 +114,6 @@ def straight_command(p: RoverParameters, speed_m_s: float, friction_factors=None
     cmd = np.full(4, u)
     if friction_robust:
         # Eqs. 52-55 as the locomotion controller computes them (one definition).
-        from ..faults import WHEELS
         from ..lc.controllers import differential_factors, friction_coefficients
         factors = np.ones(4) if friction_factors is None else np.asarray(friction_factors, float)
         mu = friction_coefficients(AxleFriction.from_rover_parameters(p),
