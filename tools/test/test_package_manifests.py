@@ -15,6 +15,7 @@ PACKAGES = {  # package folder -> its Python module folders (code, not tests)
     'k11_lc': ['k11_lc'],
     'k11_hw': ['k11_hw'],
     'k11_dx': ['k11_dx'],
+    'k11_px': ['k11_px'],
 }
 OURS = {'k11_core', 'k11_msgs', 'k11_conversions', 'k11_sim', 'k11_lc', 'k11_hw', 'k11_dx',
         'k11_px', 'k11_dm'}

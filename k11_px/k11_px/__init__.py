@@ -1,0 +1,1 @@
+"""K11 prognoser (paper 7.2): ROS-free estimation, prediction, GPR and metrics; a thin node."""
