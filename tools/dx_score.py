@@ -60,7 +60,8 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
-    from k11_dx.scorecard import metrics, records, report, runner, scenario_sets, validator
+    from k11_core.rover.scenario import scenario_from_mapping
+    from k11_dx.scorecard import floor, metrics, records, report, runner, scenario_sets, validator
 
     if not args.dx and args.oracle is None:
         print('dx_score: nothing to score: give --dx (repeatable) and/or --oracle',
@@ -127,7 +128,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                             f'diagnoser name(s) published ({", ".join(others) or "none"})')
         if res.exit_code != 0 and not res.records:
             failed += 1
-        scores.append(report.ScenarioScore(sc.name, sc.faults, ms, contract, problems, end_s))
+        try:
+            fl = floor.cusum_floor(scenario_from_mapping(sc.mapping))
+        except (ValueError, ArithmeticError) as exc:  # the floor is a yardstick: never fatal
+            fl = None
+            problems.append(f'CUSUM floor not computed: {exc}')
+        scores.append(report.ScenarioScore(sc.name, sc.faults, ms, contract, problems, end_s,
+                                           fl))
         for lb in labels:
             cost = costs[lb]
             cpu = (res.info.get('cpu_s') or {}).get(lb)

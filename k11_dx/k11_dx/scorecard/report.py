@@ -11,6 +11,7 @@ from typing import Dict, List, Optional, Sequence
 
 from k11_core.faults import FaultInjection, Progression
 
+from .floor import CusumFloor
 from .metrics import Metrics
 from .records import STATUS_NAMES, DiagnosisRecord
 
@@ -24,6 +25,17 @@ class ScenarioScore:
     """Validator lines per diagnoser."""
     run_problems: List[str] = field(default_factory=list)
     end_s: float = math.nan
+    floor: Optional[CusumFloor] = None
+    """The CUSUM detection-delay floor of the scenario's fault (``floor.cusum_floor``)."""
+
+    @property
+    def floor_s(self) -> float:
+        return self.floor.floor_s if self.floor is not None else math.nan
+
+    def over_floor(self, m: Metrics) -> float:
+        """Detection delay / floor (NaN when either is missing)."""
+        f = self.floor_s
+        return m.detection_time_s / f if m.detected and f > 0 else math.nan
 
 
 @dataclass
@@ -75,7 +87,8 @@ CSV_COLUMNS = ('scenario', 'truth', 'diagnoser', 'messages', 'onset_s', 'detecti
                'false_positives', 'false_negative', 'isolation_time_s',
                'identification_time_s', 'classification_error', 'identification_error',
                'identification_error_50s', 'final_status', 'final_candidates',
-               'contract_problems', 'notes')
+               'contract_problems', 'cusum_floor_s', 'cusum_floor_channel',
+               'detection_over_floor', 'notes')
 
 
 def csv_text(scores: Sequence[ScenarioScore]) -> str:
@@ -91,8 +104,24 @@ def csv_text(scores: Sequence[ScenarioScore]) -> str:
                         _num(m.identification_error), _num(m.identification_error_50s),
                         STATUS_NAMES[m.final_status] if 0 <= m.final_status < 4
                         else m.final_status, m.final_candidates,
-                        len(s.contract.get(m.diagnoser, [])), '; '.join(m.notes)])
+                        len(s.contract.get(m.diagnoser, [])), _num(s.floor_s),
+                        s.floor.channel if s.floor is not None else '',
+                        _num(s.over_floor(m)), '; '.join(m.notes)])
     return buf.getvalue()
+
+
+FLOOR_GOAL = 1.5
+"""The issue's goal: detection delay at most 1.5x the CUSUM floor."""
+
+
+def _floor_text(f: Optional[CusumFloor]) -> str:
+    if f is None or not math.isfinite(f.floor_s):
+        return '—'
+    return f'{f.floor_s:.2f} ({f.channel})'
+
+
+def _ratio(x: float) -> str:
+    return '—' if not math.isfinite(x) else f'{x:.1f}x'
 
 
 def _num(x: float) -> str:
@@ -112,6 +141,8 @@ def summary_rows(scores: Sequence[ScenarioScore]) -> List[Dict[str, str]]:
         iso = [m.isolation_time_s for m in faulty if math.isfinite(m.isolation_time_s)]
         ce = [m.classification_error for m in ms if math.isfinite(m.classification_error)]
         problems = sum(len(s.contract.get(name, [])) for s in scores)
+        ratios = [s.over_floor(m) for s in scores for m in s.metrics
+                  if m.diagnoser == name and math.isfinite(s.over_floor(m))]
         rows.append({
             'diagnoser': name,
             'detected': f'{len(det)}/{len(faulty)}',
@@ -121,6 +152,8 @@ def summary_rows(scores: Sequence[ScenarioScore]) -> List[Dict[str, str]]:
             'isolated': f'{len(iso)}/{len(faulty)}',
             'mean isolation time, s': _t(sum(iso) / len(iso)) if iso else '—',
             'mean classification error': f'{sum(ce) / len(ce):.3f}' if ce else '—',
+            'detections within 1.5x the CUSUM floor':
+                f'{sum(r <= FLOOR_GOAL for r in ratios)}/{len(ratios)}' if ratios else '—',
             'contract problems': str(problems),
         })
     return rows
@@ -143,7 +176,9 @@ def markdown(set_name: str, description: str, scores: Sequence[ScenarioScore],
     lines += ['Times in s after the injection (the earliest onset), at the stamp of the '
               'message that announced them; classification error = weighted Hamming '
               'distance of the final candidates to the truth; identification error = '
-              'relative magnitude error (final, and by onset + 50 s). See '
+              'relative magnitude error (final, and by onset + 50 s); CUSUM floor = '
+              "Lorden's delay for the fault's step on the best channel at one false alarm "
+              'per 10 h (det. / floor: goal <= 1.5x). See '
               'k11_dx/docs/SCORECARD.md.', '', '## Per diagnoser', '']
     lines += _table(summary_rows(scores))
     if costs:
@@ -159,6 +194,8 @@ def markdown(set_name: str, description: str, scores: Sequence[ScenarioScore],
             rows.append({
                 'scenario': s.scenario, 'truth': truth_text(s.truth), 'diagnoser': m.diagnoser,
                 'detection': 'FN' if m.false_negative else _t(m.detection_time_s),
+                'CUSUM floor': _floor_text(s.floor),
+                'det. / floor': _ratio(s.over_floor(m)),
                 'FP': str(m.false_positives), 'isolation': _t(m.isolation_time_s),
                 'identification': _t(m.identification_time_s),
                 'class. error': '—' if math.isnan(m.classification_error)
