@@ -23,6 +23,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SensorsBatch.msg"
   "msg/SyncBlock.msg"
   "msg/SyncAck.msg"
+  "msg/PlanOutcome.msg"
+  "srv/PredictPlans.srv"
   "srv/InjectFault.srv"
   "srv/ClearFaults.srv"
   DEPENDENCIES builtin_interfaces std_msgs
