@@ -53,7 +53,7 @@ class RoverEstimate:
     from east) of the rover in frame map, NaN when unknown. ``controller`` is the
     locomotion law in force ('proportional' or 'friction_robust').
     ``excluded_channels`` names the sensor channels the estimator stopped using
-    because a diagnosis blames them (e.g. 'cell_voltage:01').
+    because a diagnosis blames them (e.g. 'cell_voltage_01').
     """
 
     t_s: float
