@@ -11,8 +11,8 @@ import argparse
 import numpy as np
 
 from k11_core.faults import FaultInjection
+from k11_core.stream import mission_stream, per_sample_cost_us
 from k11_dx.mmae import MmaeDiagnoser
-from k11_dx.stream import mission_stream, per_sample_cost_us
 
 
 def main() -> None:

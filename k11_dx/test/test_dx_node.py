@@ -9,7 +9,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from k11_conversions import topics
 from k11_conversions.convert import sensors_batch_msg, sensors_to_msg, wheel_command_msg
 from k11_core.faults import FaultInjection
-from k11_dx.stream import mission_stream
+from k11_core.stream import mission_stream
 from k11_msgs.msg import Diagnosis, SensorsBatch
 
 pytestmark = pytest.mark.graph

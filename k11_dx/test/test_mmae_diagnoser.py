@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from k11_core.faults import FaultInjection
+from k11_core.stream import mission_stream
 from k11_dx.core import DETECTED, IDENTIFIED, NOMINAL
 from k11_dx.mmae import MmaeDiagnoser
-from k11_dx.stream import mission_stream
 
 
 def run(faults, seed, duration_s, at=()):

@@ -5,9 +5,9 @@ import math
 from typing import List, Sequence, Tuple
 
 from k11_core.faults import FaultInjection
+from k11_core.stream import mission_stream
 from k11_dx import core
 from k11_dx.qed import QedDiagnoser
-from k11_dx.stream import mission_stream
 
 
 def run(faults: Sequence[FaultInjection], duration_s: float, seed: int = 1

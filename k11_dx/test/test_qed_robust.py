@@ -8,10 +8,10 @@ import numpy as np
 from test_qed_common import run
 
 from k11_core.faults import FaultInjection
+from k11_core.stream import mission_stream
 from k11_dx import core
 from k11_dx.qed import QedDiagnoser
 from k11_dx.qed.signatures import SIGNATURES
-from k11_dx.stream import mission_stream
 
 
 def _samples(duration_s: float, seed: int = 3):

@@ -6,30 +6,29 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from k11_core.faults import WHEELS
+from k11_core.faults import CELLS_PER_STRING, WHEELS
 from k11_core.lc.controllers import parse_fault_id_cached
 from k11_core.lc.diagnosis import Candidate
 from k11_core.rover import RoverParameters
 
 from .. import core
+from . import _kernels as QK
 from . import observers as O
 from .config import QedConfig
 from .identification import Estimator
 from .isolation import Isolator
-from .signatures import ABRUPT, FLAT_CHANNELS, PROGRESSIVE
-from .symbols import Trend, ZTest, deviations
+from .signatures import ABRUPT, FLAT_CHANNELS, FLAT_INDEX, PROGRESSIVE
+from .symbols import Trend, ZTest
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 _DEFAULT_PARAMS = RoverParameters.default()
 _DEFAULT_CONFIG = QedConfig()
-
-
-def _raw_vector(r) -> np.ndarray:
-    """The FLAT_CHANNELS of a reading, in that order."""
-    return np.concatenate(([r.bus_current_a], r.motor_current_a, r.wheel_speed_rad_s,
-                           r.motor_temperature_degc, r.cell_voltage_v,
-                           r.cell_temperature_degc, r.gyro_rad_s, r.accel_m_s2, r.mag_ut,
-                           [r.gps_latitude_deg, r.gps_longitude_deg, r.gps_altitude_m]))
+_MAG_X = FLAT_INDEX['mag_x']
+# the kernels' copy of the reading layout
+assert (QK.R_BUS, QK.R_CUR, QK.R_SPD, QK.R_TMP, QK.R_CV) == tuple(
+    FLAT_INDEX[c] for c in ('bus_current', 'motor_current_FL', 'wheel_speed_FL',
+                            'motor_temperature_FL', 'cell_voltage_01'))
+assert FLAT_INDEX['gyro_x'] + 11 == FLAT_INDEX['gps_altitude'] == O.N_RAW - 1
 
 
 class QedDiagnoser:
@@ -60,12 +59,30 @@ class QedDiagnoser:
         self._flat_need = config.flat_run_samples * hold
         self._trends: Dict[int, Trend] = {}
         self._est: Dict[str, Estimator] = {}
+        self._est_for: Optional[list] = None
         self._decided = False
         self._jump = False
         self._contra: Dict[str, int] = {}
         self._last_emit = -math.inf
         self._emitted: Dict[str, float] = {}
         self.events: List[Tuple[float, str]] = self.iso.log
+        # buffers the compiled sample step fills (overwritten every sample)
+        self._r = np.empty(O.N_RES)
+        n_ev = O.N_RES + n
+        self._ev_idx = np.zeros(n_ev, dtype=np.int64)
+        self._ev_sign = np.zeros(n_ev, dtype=np.int64)
+        self._ev_win = np.zeros(n_ev, dtype=np.int64)
+        self._counts = np.zeros(4, dtype=np.int64)
+        self._fout = np.zeros(1)
+        self._stateful = np.array(O.STATEFUL, dtype=np.int64)
+        # what the compiled sample step works on after (..., frozen, started): the same
+        # arrays all along (updated in place)
+        self._kernel_state = (
+            *self.obs.battery.kernel_args(), self.obs.consts,
+            CELLS_PER_STRING, self._settle_until, float(config.settle_s), self._stateful,
+            *self.z.kernel_args(), self._flat_last, self._flat_run, self._flat_need,
+            float(config.z_threshold), self._r, self.z.z, self._ev_idx, self._ev_sign,
+            self._ev_win, self._counts, self._fout)
 
     # ------------------------------------------------------------------ API
     def state(self) -> core.DiagnosisState:
@@ -97,40 +114,34 @@ class QedDiagnoser:
             gap = dt > self.cfg.gap_factor * self.cfg.sample_period_s
         self._last_stamp = t
         self._stale_count = 0
-        cmd = np.asarray(command_rad_s, dtype=float).reshape(-1)
-        self._no_command = cmd.size != 4 or not np.all(np.isfinite(cmd))
-        raw = _raw_vector(reading)
-        nan = ~np.isfinite(raw)
-        self._missing = tuple(c for c, m in zip(FLAT_CHANNELS, nan) if m) if nan.any() else ()
-        if nan.all():
+        cmd = np.ascontiguousarray(command_rad_s, dtype=float).reshape(-1)
+        raw = O.raw_vector(reading)
+        enc = np.asarray(reading.encoder_counts, dtype=float)
+        O.check_raw(raw, enc)
+        bat = self.obs.battery
+        bat.start_if_complete(reading.cell_voltage_v)
+        mag_h = math.hypot(raw[_MAG_X], raw[_MAG_X + 1])
+        ok = QK.qed_sample(raw, enc, mag_h, cmd, t, dt, gap, self.z.frozen, bat.started,
+                           *self._kernel_state)
+        n_nan, n_dev, n_ev, cmd_ok = self._counts.tolist()
+        self._no_command = not cmd_ok
+        self._missing = tuple(c for c, m in zip(FLAT_CHANNELS, ~np.isfinite(raw)) if m) \
+            if n_nan else ()
+        if not ok:              # every channel NaN
             self._stale_count += 1
             return None
-        r = self.obs.residuals(reading, min(dt, 10.0))
-        # stateful observers re-settle after a gap or a missing input
-        bad = ~np.isfinite(r)
-        if gap:
-            self.z.invalidate(np.ones(O.N_RES, dtype=bool))
-            self._settle_until[:] = t + self.cfg.settle_s
-        for i in O.STATEFUL:
-            if bad[i]:
-                self._settle_until[i] = t + self.cfg.settle_s
-        settling = self._settle_until > t
-        if settling.any():
-            r = np.where(settling, np.nan, r)
-            came_back = settling & ~bad
-            if came_back.any() and not self.z.frozen:
-                self.z.invalidate(came_back & (self._settle_until - t
-                                               > self.cfg.settle_s - 1.5 * dt))
-        zz = self.z.push(r)
-        idx, signs, win = deviations(zz, self.cfg.z_threshold)
-        events = {int(i): int(s) for i, s in zip(idx, signs)}
-        events.update(self._flat_events(raw))
+        r, zz = self._r, self.z.z
+        self._v_bus = float(self._fout[0])
+        events = {}
+        if n_ev:
+            events = dict(zip(self._ev_idx[:n_ev].tolist(), self._ev_sign[:n_ev].tolist()))
         changed = False
         if not self.iso.detected:
             if events:
                 self.z.freeze()
                 self.iso.detect(t, events)
-                n_det = int(max(self.z.windows[win])) if len(win) else 1
+                win = self._ev_win[:n_dev]
+                n_det = int(max(self.z.windows[win])) if n_dev else 1
                 self.iso.detect_window_s = n_det * self.cfg.sample_period_s
                 self._start_trends(t, events)
                 changed = True
@@ -153,20 +164,12 @@ class QedDiagnoser:
         return self._emit(t, changed)
 
     # ------------------------------------------------------------ internals
-    def _flat_events(self, raw: np.ndarray) -> Dict[int, int]:
-        run = self._flat_run
-        run += 1.0
-        run[raw != self._flat_last] = 0.0     # NaN != NaN: a missing reading resets too
-        self._flat_last = raw
-        if not (run >= self._flat_need).any():
-            return {}
-        hit = np.nonzero(run >= self._flat_need)[0]
-        return {O.N_RES + int(i): 1 for i in hit}
-
     def _start_trends(self, t: float, events: Dict[int, int]) -> None:
         self._trends = {e: Trend(t) for e in events if e < O.N_RES}
 
     def _decide(self, t: float, r: np.ndarray, zz: np.ndarray) -> bool:
+        if self._decided:       # the trends and the jump test only serve the decision
+            return False
         mean, sigma = self.z.baseline()
         for e, tr in self._trends.items():
             tr.add(t, r[e] - mean[e])
@@ -179,7 +182,7 @@ class QedDiagnoser:
                 self._jump = True
         wait = max(self.cfg.decision_window_s,
                    self.cfg.decision_window_factor * self.iso.detect_window_s)
-        if self._decided or t < self.iso.t_detect + wait:
+        if t < self.iso.t_detect + wait:
             return False
         self._decided = True
         first = [e for e in self.iso.observed if e in self._trends
@@ -233,16 +236,18 @@ class QedDiagnoser:
     def _identify(self, t: float, reading, r: np.ndarray, cmd: np.ndarray) -> None:
         mean, _ = self.z.baseline()
         dev = r - mean
-        cells = np.asarray(reading.cell_voltage_v, dtype=float)
-        v_bus = self.obs.pack_voltage(cells) / 2.0 if np.all(np.isfinite(cells)) else math.nan
-        alive = {s.fault_id for s in self.iso.candidates}
-        for s in self.iso.candidates:
-            if s.fault_id not in self._est:
-                self._est[s.fault_id] = Estimator(s, self.p, self.cfg, self.z.f_sigma,
-                                                  self.iso.t_detect)
-        for fid in list(self._est):
-            if fid not in alive:
-                del self._est[fid]
+        v_bus = self._v_bus
+        if self.iso.candidates is not self._est_for:
+            # candidates changed (the list is replaced, never edited in place)
+            self._est_for = self.iso.candidates
+            alive = {s.fault_id for s in self.iso.candidates}
+            for s in self.iso.candidates:
+                if s.fault_id not in self._est:
+                    self._est[s.fault_id] = Estimator(s, self.p, self.cfg, self.z.f_sigma,
+                                                      self.iso.t_detect)
+            for fid in list(self._est):
+                if fid not in alive:
+                    del self._est[fid]
         use_cmd = cmd if not self._no_command else np.full(4, np.nan)
         implausible = set()
         for fid, est in self._est.items():
@@ -252,6 +257,11 @@ class QedDiagnoser:
         if implausible and self.iso.prune(t, implausible, 'implausible magnitude'):
             self._pruned_now = True
 
+    def _estimates(self, cands) -> Dict[str, Tuple[float, float, int]]:
+        """fault id -> (magnitude, std, samples) of each candidate, in order."""
+        return {s.fault_id: _within_catalogue(s.fault_id, self._est[s.fault_id].estimate())
+                if s.fault_id in self._est else (math.nan, math.nan, 0) for s in cands}
+
     def _emit(self, t: float, changed: bool) -> Optional[core.DiagnosisState]:
         if not self.iso.detected:
             if self._state.status != core.NOMINAL or not math.isfinite(self._state.stamp_s):
@@ -259,9 +269,8 @@ class QedDiagnoser:
                 return self._state if self._state.status != core.NOMINAL else None
             return None
         cands = self.iso.candidates
-        estimates = {s.fault_id: _within_catalogue(s.fault_id, self._est[s.fault_id].estimate())
-                     if s.fault_id in self._est else (math.nan, math.nan, 0) for s in cands}
         isolated = self.iso.isolated()
+        estimates = self._estimates(cands) if isolated else None
         identified = isolated and all(math.isfinite(m) and n >= self.cfg.min_ident_samples
                                       for m, _, n in estimates.values())
         status = core.IDENTIFIED if identified else (core.ISOLATED if isolated
@@ -273,10 +282,14 @@ class QedDiagnoser:
         if not structural:
             if t - self._last_emit < self.cfg.emit_period_s:
                 return None
+            if estimates is None:
+                estimates = self._estimates(cands)
             moved = any(_moved(self._emitted.get(f), m, self.cfg.emit_rel_change)
                         for f, (m, _, _) in estimates.items())
             if not moved:
                 return None
+        if estimates is None:
+            estimates = self._estimates(cands)
         w = 1.0 / len(cands) if cands else 0.0
         candidates = tuple(Candidate(f, float(m), w, float(sd))
                            for f, (m, sd, _) in estimates.items())

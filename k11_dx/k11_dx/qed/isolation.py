@@ -18,9 +18,13 @@ class Isolator:
         self.observed: Dict[int, int] = {}
         self.first_seen: Dict[int, float] = {}
         self.candidates: List[Signature] = []
+        """Consistent hypotheses; each change replaces the list (never edited in place),
+        so a holder of the old list can tell by identity that it changed."""
         self.progression: Optional[str] = None
         self.detect_window_s = 0.0
         self.log: List[Tuple[float, str]] = []
+        self._direct_checked = False
+        self._required_checked = False
 
     @property
     def detected(self) -> bool:
@@ -59,19 +63,25 @@ class Isolator:
         if not self.detected or t > self.t_detect + self.cfg.listen_s + \
                 self.cfg.slow_required_within_s:
             return False
+        # Each filter runs once: candidates only shrink and events only add, so a
+        # candidate whose events were all observed stays so (a second pass is a no-op).
         changed = False
-        if t >= self.t_detect + self.cfg.direct_within_s:
+        if not self._direct_checked and t >= self.t_detect + self.cfg.direct_within_s:
+            self._direct_checked = True
             before = len(self.candidates)
             self.candidates = [s for s in self.candidates
                                if all(e in self.observed for e in s.direct)]
             changed = len(self.candidates) != before
             if changed:
                 self.log.append((t, f'direct overdue: {len(self.candidates)}'))
+        if self._required_checked:
+            return changed
         slow = self.progression == PROGRESSIVE
         limit = self.cfg.slow_required_within_s if slow else self.cfg.required_within_s
         limit = max(limit, self.cfg.required_window_factor * self.detect_window_s)
         if t < self.t_detect + limit:
             return changed
+        self._required_checked = True
         before = len(self.candidates)
         self.candidates = [s for s in self.candidates
                            if all(e in self.observed for e in s.required)]

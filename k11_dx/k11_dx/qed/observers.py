@@ -31,6 +31,8 @@ from k11_core.rover import kernels as K
 from k11_core.rover import layout as LY
 from k11_core.rover.model import initial_state
 
+from . import _kernels as QK
+
 SIDES = ('L', 'R')
 FRONT = (0, 1)   # FL, FR
 BACK = (2, 3)    # BL, BR
@@ -109,12 +111,14 @@ class BatteryObserver:
         K.eval_faults(np.zeros((0, LY.NFC)), 0.0, self._pv, self._eff)
         self._bk = np.zeros(K.NBK)
         self._led = np.zeros(LY.NL)
-        self._x = [None, None]
         self._ipl0 = float(self._eff[LY.E_IPL])
+        self.x = np.zeros((2, LY.NX))
+        """The two copies' states (rows), valid once started."""
+        self.started = False
 
-    @property
-    def started(self) -> bool:
-        return self._x[0] is not None
+    def kernel_args(self) -> tuple:
+        """(pv, eff, bk, led, x, ipl0): what the kernels step (the same arrays all along)."""
+        return self._pv, self._eff, self._bk, self._led, self.x, self._ipl0
 
     def start(self, mean_cell_v: float) -> None:
         """Pack at rest at the SOC whose rest voltage is the measured mean cell voltage."""
@@ -124,20 +128,43 @@ class BatteryObserver:
             mid = 0.5 * (lo + hi)
             v = initial_state(self._pv, ft, mid)[LY.S_VCELL]
             lo, hi = (mid, hi) if v < mean_cell_v else (lo, mid)
-        x = initial_state(self._pv, ft, 0.5 * (lo + hi))
-        self._x = [x, x.copy()]
+        self.x[:] = initial_state(self._pv, ft, 0.5 * (lo + hi))
+        self.started = True
+
+    def start_if_complete(self, cell_voltage_v: np.ndarray) -> None:
+        """Start on the first reading whose two strings of cell voltages are complete,
+        at the mean of the two string medians."""
+        if self.started:
+            return
+        srt = np.sort(np.asarray(cell_voltage_v, dtype=float).reshape(2, CELLS_PER_STRING),
+                      axis=1)
+        if np.isfinite(srt[:, -1]).all():
+            med = 0.5 * (srt[:, CELLS_PER_STRING // 2 - 1] + srt[:, CELLS_PER_STRING // 2])
+            self.start(float(0.5 * (med[0] + med[1])))
 
     def step(self, currents_a: Tuple[float, float], dt_s: float) -> np.ndarray:
         """Advance both copies by dt with the given total currents; their pack voltages
         (sum of the 24 cells over 2: two strings in parallel, V)."""
-        out = np.empty(2)
-        for j in range(2):
-            x = self._x[j]
-            self._eff[LY.E_IPL] = currents_a[j]
-            K.battery_step(x, self._pv, self._eff, dt_s, 0.0, self._bk, self._led)
-            out[j] = x[LY.S_VCELL:LY.S_VCELL + N_CELLS].sum()
-        self._eff[LY.E_IPL] = self._ipl0
-        return out
+        return np.array(QK.battery_observers(self.x, self._pv, self._eff, self._ipl0,
+                                             float(currents_a[0]), float(currents_a[1]),
+                                             float(dt_s), self._bk, self._led, N_CELLS))
+
+
+def raw_vector(r) -> np.ndarray:
+    """The FLAT_CHANNELS of a reading, in that order (signatures.FLAT_CHANNELS)."""
+    return np.concatenate(([r.bus_current_a], r.motor_current_a, r.wheel_speed_rad_s,
+                           r.motor_temperature_degc, r.cell_voltage_v,
+                           r.cell_temperature_degc, r.gyro_rad_s, r.accel_m_s2, r.mag_ut,
+                           [r.gps_latitude_deg, r.gps_longitude_deg, r.gps_altitude_m]))
+
+
+N_RAW = 1 + 3 * 4 + 2 * N_CELLS + 3 * 3 + 3
+
+
+def check_raw(raw: np.ndarray, enc: np.ndarray) -> None:
+    if raw.shape != (N_RAW,) or enc.shape != (4,):
+        raise ValueError(f'reading: expected {N_RAW} channels and 4 encoder counts '
+                         f'(SensorReading array lengths), got {raw.size} and {enc.size}')
 
 
 class Observers:
@@ -148,6 +175,8 @@ class Observers:
         self.battery = BatteryObserver(p)
         self._mh = p.mag_field_ut * math.cos(p.mag_inclination_rad)
         self._mz = p.mag_field_ut * math.sin(p.mag_inclination_rad)
+        self.consts = np.array([p.gravity_m_s2, self._mz, self._mh, p.gps_origin_alt_m])
+        """(gravity m/s^2, vertical and horizontal field uT, GPS origin altitude m)."""
 
     @staticmethod
     def pack_voltage(cells: np.ndarray) -> float:
@@ -156,42 +185,21 @@ class Observers:
         return float(1.2 * srt[:, 1:-1].sum())
 
     def residuals(self, r, dt_s: float) -> np.ndarray:
+        """The residual vector of reading r, dt_s after the previous one (s). Advances
+        the battery observers (the diagnoser calls the same kernel inside its own)."""
+        raw = raw_vector(r)
+        enc = np.asarray(r.encoder_counts, dtype=float)
+        check_raw(raw, enc)
+        self.battery.start_if_complete(r.cell_voltage_v)
         out = np.empty(N_RES)
-        ibus = float(r.bus_current_a)
-        imot = r.motor_current_a
-        isum = float(imot[0] + imot[1] + imot[2] + imot[3])
-        out[I_BAL] = ibus - isum
-        # cells: one sort gives the string medians and the trimmed means
-        both = np.concatenate((r.cell_voltage_v, r.cell_temperature_degc))
-        blk = both.reshape(4, CELLS_PER_STRING)
-        srt = np.sort(blk, axis=1)
-        med = 0.5 * (srt[:, 5] + srt[:, 6])
-        out[I_CV:I_CV + 2 * N_CELLS] = (blk - med[:, None]).ravel()
-        out[I_VM] = out[I_VB] = np.nan
-        if np.isfinite(srt[:2, -1]).all():
-            vmeas = float(1.2 * srt[:2, 1:-1].sum())   # 12 x mean of the middle 10
-            if not self.battery.started:
-                self.battery.start(float(0.5 * (med[0] + med[1])))
-            fin_m, fin_b = math.isfinite(isum), math.isfinite(ibus)
-            drive_m = isum if fin_m else (ibus if fin_b else 0.0)
-            drive_b = ibus if fin_b else drive_m
-            vhat = self.battery.step((drive_m, drive_b), dt_s)
-            if fin_m:
-                out[I_VM] = vmeas - vhat[0]
-            if fin_b:
-                out[I_VB] = vmeas - vhat[1]
-        elif self.battery.started:
-            fallback = ibus if math.isfinite(ibus) else (isum if math.isfinite(isum) else 0.0)
-            self.battery.step((fallback, fallback), dt_s)
-        for k, a in ((I_CUR, imot), (I_SPD, r.wheel_speed_rad_s), (I_ENC, r.encoder_counts),
-                     (I_TMP, r.motor_temperature_degc)):
-            out[k:k + 2] = a[2:] - a[:2]
-        g = r.gyro_rad_s
-        m = r.mag_ut
-        out[I_GX] = g[0]
-        out[I_GX + 1] = g[1]
-        out[I_GX + 2] = r.accel_m_s2[2] - self.p.gravity_m_s2
-        out[I_GX + 3] = m[2] - self._mz
-        out[I_GX + 4] = math.hypot(m[0], m[1]) - self._mh
-        out[I_ALT] = r.gps_altitude_m - self.p.gps_origin_alt_m
+        pv, eff, bk, led, x, ipl0 = self.battery.kernel_args()
+        QK.observer_residuals(raw, enc, math.hypot(r.mag_ut[0], r.mag_ut[1]),
+                              self.battery.started, float(dt_s), pv, eff, ipl0, x, bk, led,
+                              self.consts, CELLS_PER_STRING, out)
         return out
+
+
+# the kernels' copy of the residual and reading layouts
+assert (QK.K_BAL, QK.K_VM, QK.K_VB, QK.K_CUR, QK.K_SPD, QK.K_ENC, QK.K_TMP, QK.K_CV) == (
+    I_BAL, I_VM, I_VB, I_CUR, I_SPD, I_ENC, I_TMP, I_CV)
+assert I_GX == I_CV + 2 * N_CELLS and I_ALT == I_GX + 5 == N_RES - 1

@@ -13,22 +13,28 @@ from typing import List, Optional, Tuple
 
 import numpy as np
 
+from . import _kernels as QK
 from .config import QedConfig
 
 
 class ZTest:
-    """Ring buffer of residual vectors and running window sums (no per-residual loop)."""
+    """Ring buffer of residual vectors and running window sums, O(1) per sample and
+    residual (the loop is compiled: _kernels.ztest_push)."""
 
     def __init__(self, n_res: int, sigma_floor: np.ndarray, corr_len: np.ndarray,
                  cfg: QedConfig, colored: np.ndarray = None) -> None:
         self.cfg = cfg
         self.n_res = n_res
-        self.windows = np.asarray(cfg.short_windows, dtype=int)
+        self.windows = np.asarray(cfg.short_windows, dtype=np.int64)
         self.depth = int(cfg.long_window + cfg.long_gap + 1)
-        assert self.depth > self.windows.max()
+        if self.depth <= self.windows.max():
+            raise ValueError('cfg: long_window + long_gap must exceed the short windows')
+        self.iconf = np.array([cfg.long_gap, cfg.long_window, cfg.baseline_refresh_samples,
+                               cfg.min_long_valid], dtype=np.int64)
         self.buf = np.zeros((self.depth, n_res))
         self.ok_f = np.zeros((self.depth, n_res))
-        self.k = 0
+        self.zi = np.zeros(3, dtype=np.int64)
+        """(ring position, samples to the next baseline refresh, frozen at the last one)"""
         nw = len(self.windows)
         self.s_sum = np.zeros((nw, n_res))
         self.s_cnt = np.zeros((nw, n_res))
@@ -36,8 +42,6 @@ class ZTest:
         self.l_sq = np.zeros(n_res)
         self.l_cnt = np.zeros(n_res)
         self.frozen = False
-        self._refresh = 0
-        self._cached_frozen = False
         self.f_mean = np.zeros(n_res)
         self.f_sigma = np.zeros(n_res)
         self.floor = np.asarray(sigma_floor, dtype=float) * cfg.sigma_floor_factor
@@ -48,18 +52,16 @@ class ZTest:
         self.win_n = np.repeat(self.windows[:, None].astype(float), n_res, axis=1)
         self.win_len = np.repeat(self.windows[:, None].astype(float), n_res, axis=1) - 0.5
         self.win_scale = 1.0 / np.sqrt(np.maximum(self.windows[:, None] / c[None, :], 1.0))
+        # the baseline as of the last refresh: mean, spread per window, tested at all
+        self.mean_c = np.zeros(n_res)
+        self.spread_c = np.ones((nw, n_res))
+        self.ready_c = np.zeros(n_res, dtype=np.bool_)
+        self.z = np.zeros((nw, n_res))
 
     def invalidate(self, mask: np.ndarray) -> None:
         """Forget residuals in mask (their observer restarts): windows refill."""
-        self._refresh = 0
-        self.buf[:, mask] = 0.0
-        self.ok_f[:, mask] = 0.0
-        self.s_sum[:, mask] = 0.0
-        self.s_cnt[:, mask] = 0.0
-        if not self.frozen:
-            self.l_sum[mask] = 0.0
-            self.l_sq[mask] = 0.0
-            self.l_cnt[mask] = 0.0
+        QK.invalidate(np.asarray(mask, dtype=np.bool_), self.frozen, self.buf, self.ok_f,
+                      self.s_sum, self.s_cnt, self.l_sum, self.l_sq, self.l_cnt, self.zi)
 
     def baseline(self) -> Tuple[np.ndarray, np.ndarray]:
         """(nominal mean, spread) per residual."""
@@ -71,46 +73,29 @@ class ZTest:
         return mean, np.maximum(np.sqrt(var), self.floor)
 
     def freeze(self) -> None:
-        self.f_mean, self.f_sigma = self.baseline()
-        self.f_mean = self.f_mean.copy()
-        self.f_sigma = self.f_sigma.copy()
+        """Keep the current baseline from now on (written into f_mean, f_sigma in place:
+        kernel_args() stays valid)."""
+        mean, sigma = self.baseline()
+        self.f_mean[:] = mean
+        self.f_sigma[:] = sigma
         self.frozen = True
 
+    def kernel_args(self) -> tuple:
+        """The state ztest_push works on, in its argument order after (r, frozen): the
+        same arrays for the ZTest's life."""
+        return (self.windows, self.iconf, self.buf, self.ok_f, self.zi, self.s_sum,
+                self.s_cnt, self.l_sum, self.l_sq, self.l_cnt, self.f_mean, self.f_sigma,
+                self.floor, self.colored2, self.win_n, self.win_len, self.win_scale,
+                self.mean_c, self.spread_c, self.ready_c)
+
     def push(self, r: np.ndarray) -> np.ndarray:
-        """Add one residual vector; return z (n_windows x n_res), 0 where untestable."""
-        d = self.depth
-        ok = np.isfinite(r)
-        v = np.where(ok, r, 0.0)
-        k = self.k
-        okf = ok.astype(float)
-        old = (k - self.windows) % d
-        self.s_sum += v - self.buf[old]
-        self.s_cnt += okf - self.ok_f[old]
-        if not self.frozen:
-            enter = (k - self.cfg.long_gap) % d       # sample entering the long window
-            leave = (k - self.cfg.long_gap - self.cfg.long_window) % d
-            ve, vl = self.buf[enter], self.buf[leave]
-            self.l_sum += ve - vl
-            self.l_sq += ve * ve - vl * vl
-            self.l_cnt += self.ok_f[enter] - self.ok_f[leave]
-        # overwrite slot k last: a window of n samples ends at k
-        self.buf[k] = v
-        self.ok_f[k] = okf
-        self.k = (k + 1) % d
-        if self._refresh <= 0 or self.frozen != self._cached_frozen:
-            # the long window moves by 1/400 per sample: refresh its statistics rarely
-            mean, sigma = self.baseline()
-            self._mean = mean
-            self._spread = np.sqrt((sigma * self.win_scale) ** 2 + self.colored2)
-            self._ready = self.l_cnt >= self.cfg.min_long_valid
-            self._cached_frozen = self.frozen
-            self._refresh = self.cfg.baseline_refresh_samples
-        self._refresh -= 1
-        testable = self.s_cnt >= self.win_len
-        if not self.frozen:
-            testable &= self._ready
-        z = (self.s_sum / self.win_n - self._mean) / self._spread
-        return np.where(testable, z, 0.0)
+        """Add one residual vector; return z (n_windows x n_res, 0 where untestable; a
+        buffer that the next push overwrites)."""
+        r = np.asarray(r, dtype=float)
+        if r.shape != (self.n_res,):
+            raise ValueError(f'r: expected {self.n_res} residuals, got shape {r.shape}')
+        QK.ztest_push(r, self.frozen, *self.kernel_args(), self.z)
+        return self.z
 
 
 _EMPTY = np.zeros(0, dtype=int)
