@@ -1,7 +1,9 @@
 """Joint state-parameter estimation of the K11 (paper 7.2.1) with unscented Kalman
 filters (filterpy), producing the ``RoverEstimate`` the predictor samples. ROS-free.
 
-Blocks (each its own small ``UnscentedKalmanFilter``; 33 filters in all):
+Blocks (33 small UKFs in all; each block's filters step together as one bank,
+``batch_ukf``, the ``filterpy`` engine steps them one ``UnscentedKalmanFilter`` at a time
+as the reference):
 
 * 24 cells, x = (q_b, q_cp, q_cs in C, capacity factor f). Cells are separable: each has
   its own measured voltage, and a cell-local fault (capacity_fade on one cell) is only
@@ -25,11 +27,12 @@ modelled one is R_cp C_cp ~ 1 s (integrated exactly over the step, as the model 
 averaging 20 samples divides the current noise by 4.5, and the 33 filters at 20 Hz
 would take about half a core in Python (filterpy: ~0.7 ms per filter step and block).
 Heat is averaged as i_w^2 (not squared after averaging).
-Measured on this machine (2 shared cores; ``test_estimator.py::test_cost`` prints it):
-20-30 us per ``update`` call between filter steps, 21-33 ms per filter step (all 33
-filters), i.e. 1.3-1.8 ms per sample on average at 20 Hz, ~3 % of one core. The step
-runs inside the ``update`` call that closes the interval: a node that must not stall
-its sensor callback for 25 ms once a second can call ``update`` from its own thread.
+Measured on this machine (2 shared cores; ``benchmarks/bench_estimator.py``, figures
+in the package README): the batched engine costs 18-25 us per ``update`` call between
+filter steps and 1.6-2.2 ms per filter step (all 33 filters), 144-188 us per 20 Hz
+sample on average; the filterpy engine is 4-7x slower per sample (15-20 ms per step).
+The step runs inside the ``update`` call that closes the interval: a node that must not
+stall its sensor callback once a second can call ``update`` from its own thread.
 
 Process models (the ``k11_core`` model equations, written again here on one cell's
 floats; ``test_estimator`` checks them against ``kernels.battery_step`` and the
@@ -82,6 +85,7 @@ from k11_core.rover.friction import AxleFriction
 from k11_core.rover.params import RoverParameters
 from k11_core.types import SensorReading
 
+from . import batch_ukf as BU
 from .capacity_store import CapacityPrior
 from .diagnosis_prior import (
     ESTIMATOR_CHANNELS,
@@ -202,6 +206,12 @@ class EstimatorConfig:
             raise ValueError('nis_false_alarm must be in (0, 1)')
 
 
+ENGINES = ('batched', 'filterpy')
+"""How the filters step: ``batched`` (``batch_ukf``: each block's filters at once, the
+default) or ``filterpy`` (one ``UnscentedKalmanFilter`` call per filter: the reference
+the batched engine is tested against)."""
+
+
 @dataclass(frozen=True)
 class Reset:
     """One divergence reset: when (s, sensor clock), which block, why."""
@@ -249,6 +259,43 @@ def cell_hx(x, k):
     return np.array([qb / cb - x[1] / ccp - x[2] / csf])
 
 
+def cell_fx_bank(X: np.ndarray, dt: float, i_a, k) -> np.ndarray:
+    """``cell_fx`` on an array of states (..., 4), i_a broadcast against X[..., 0]."""
+    qmax0, cmax0, cb0, cb1, cb2, cb3, rs0, csf, rcp0, rcp1, rcp2, ccp, rp = k
+    qb, qcp, qcs = X[..., 0], X[..., 1], X[..., 2]
+    f = np.clip(X[..., 3], 0.05, 1.95)
+    cmax = f * cmax0
+    soc = (cmax - f * qmax0 + qb) / cmax
+    cb = np.maximum(f * (((cb0 * soc + cb1) * soc + cb2) * soc + cb3), 1e-3)
+    rf = 2.0 - f
+    rs = rs0 * rf
+    rcp = rcp0 * rf + rcp1 * np.exp(rcp2 * (1.0 - soc))
+    tcp, tcs = rcp * ccp, rs * csf
+    acp, acs = np.exp(-dt / tcp), np.exp(-dt / tcs)
+    ib = i_a + (qb / cb - qcp / ccp - qcs / csf) / rp
+    return np.stack([qb - ib * dt, qcp * acp + ib * tcp * (1.0 - acp),
+                     qcs * acs + ib * tcs * (1.0 - acs), X[..., 3]], axis=-1)
+
+
+def cell_hx_bank(X: np.ndarray, k) -> np.ndarray:
+    """``cell_hx`` on an array of states (..., 4): terminal voltages (...), V."""
+    qmax0, cmax0, cb0, cb1, cb2, cb3 = k[:6]
+    ccp, csf = k[11], k[7]
+    f = np.clip(X[..., 3], 0.05, 1.95)
+    cmax = f * cmax0
+    soc = (cmax - f * qmax0 + X[..., 0]) / cmax
+    cb = np.maximum(f * (((cb0 * soc + cb1) * soc + cb2) * soc + cb3), 1e-3)
+    return X[..., 0] / cb - X[..., 1] / ccp - X[..., 2] / csf
+
+
+def _is_pd(P: np.ndarray) -> bool:
+    try:
+        np.linalg.cholesky(0.5 * (P + P.T))
+        return True
+    except np.linalg.LinAlgError:
+        return False
+
+
 def _rest_table(k) -> Tuple[np.ndarray, np.ndarray]:
     """(rest voltage q_b / C_b, SOC) on a grid, increasing part only: f cancels in
     q_b / C_b, so a measured rest voltage gives the SOC whatever the capacity."""
@@ -288,6 +335,14 @@ class _Block:
         self.n_gated = 0
 
 
+def _merwe(n: int) -> 'BU.MerweWeights':
+    """The bank's weights of ``_Block``'s sigma points (alpha 1, beta 2, kappa 3 - n)."""
+    return BU.MerweWeights.of(n, alpha=1.0, beta=2.0, kappa=3.0 - n if n < 3 else 0.0)
+
+
+_W4, _W2, _W1 = _merwe(4), _merwe(2), _merwe(1)
+
+
 class Estimator:
     """Joint state-parameter estimator (see the module docstring).
 
@@ -297,7 +352,11 @@ class Estimator:
 
     def __init__(self, params: Optional[RoverParameters] = None,
                  config: Optional[EstimatorConfig] = None,
-                 capacity_prior: Optional[CapacityPrior] = None) -> None:
+                 capacity_prior: Optional[CapacityPrior] = None,
+                 engine: str = 'batched') -> None:
+        if engine not in ENGINES:
+            raise ValueError(f'engine must be one of {ENGINES}, not {engine!r}')
+        self.engine = engine
         p = params if params is not None else RoverParameters.default()
         if not isinstance(p, RoverParameters):
             raise ValueError('params must be a RoverParameters')
@@ -676,16 +735,89 @@ class Estimator:
             self.resets.append(Reset(t, b.name, reason))
             reset()
 
+    def _run_bank(self, t: float, blocks: Sequence[_Block], weights: 'BU.MerweWeights',
+                  fx, hx, z: np.ndarray, R: np.ndarray, Q: np.ndarray, resets) -> None:
+        """``_run_block`` for several filters of the same size at once (``batch_ukf``):
+        the same predict, update, gate, NIS window and checks, filter by filter the same
+        outcome. ``fx`` / ``hx`` take (N, 2n+1, n) sigma points (row i = blocks[i]);
+        z[i] NaN = no measurement; a broken covariance anywhere -> filter by filter."""
+        X = np.array([b.ukf.x for b in blocks], dtype=float)
+        P = np.array([b.ukf.P for b in blocks], dtype=float)
+        try:
+            xp, Pp, sig = BU.predict(X, P, Q, fx, weights)
+            xn, Pn, y, S = BU.update(xp, Pp, sig, hx(sig), z, R, weights)
+        except np.linalg.LinAlgError:
+            if len(blocks) == 1:
+                self.resets.append(Reset(t, blocks[0].name, 'covariance not positive definite'))
+                resets[0]()
+                return
+            for i, b in enumerate(blocks):
+                rows = slice(i, i + 1)
+                self._run_bank(t, [b], weights, lambda sg, rows=rows: fx(sg, rows),
+                               lambda sg, rows=rows: hx(sg, rows), z[rows], R[rows], Q[rows],
+                               [resets[i]])
+            return
+        try:
+            np.linalg.cholesky(0.5 * (Pn + np.swapaxes(Pn, 1, 2)))
+            pd = np.ones(len(blocks), bool)
+        except np.linalg.LinAlgError:
+            pd = np.array([_is_pd(Pi) for Pi in Pn])
+        nis = y * y / S
+        gate, cfg = self._gate, self.config
+        for i, b in enumerate(blocks):
+            reason = ''
+            x, Pi, ok_pd = xn[i], Pn[i], pd[i]
+            if np.isfinite(z[i]):
+                b.t_meas = t
+                if nis[i] > gate:       # not used: the prior stands
+                    x, Pi, ok_pd = xp[i], Pp[i], _is_pd(Pp[i])
+                    b.n_gated += 1
+                    if b.n_gated >= cfg.gate_steps:
+                        reason = (f'{b.n_gated} innovations in a row beyond the gate (NIS '
+                                  f'{nis[i]:.1f} > {gate:.1f})')
+                else:
+                    b.n_gated = 0
+                    b.nis.append(float(nis[i]))
+                    if len(b.nis) == b.nis.maxlen and sum(b.nis) > self._nis_bound:
+                        reason = (f'NIS {sum(b.nis):.1f} over {len(b.nis)} steps above the '
+                                  f'chi-square bound {self._nis_bound:.1f}')
+            b.ukf.x, b.ukf.P = x.copy(), Pi.copy()
+            if not np.all(np.isfinite(x)):
+                reason = 'non-finite state'
+            elif not ok_pd:
+                reason = 'covariance not positive definite'
+            if reason:
+                self.resets.append(Reset(t, b.name, reason))
+                resets[i]()
+
+    def _run(self, t: float, blocks: Sequence[_Block], weights, z: Sequence[Optional[float]],
+             R: Sequence[float], Q: Sequence[np.ndarray], resets, predict_args: Sequence[dict],
+             update_args: Sequence[Optional[dict]], fx_bank, hx_bank) -> None:
+        """Step ``blocks`` with the configured engine: filter by filter through filterpy,
+        or as one bank (``fx_bank`` / ``hx_bank``: (sigmas, rows) -> the block's model on
+        (N, 2n+1, n) sigma points, rows selecting the filters' own inputs)."""
+        for b, q in zip(blocks, Q):
+            b.ukf.Q = q
+        if self.engine == 'filterpy':
+            for i, b in enumerate(blocks):
+                self._run_block(t, b, z[i], R[i], resets[i], predict_args[i], update_args[i])
+            return
+        zz = np.array([math.nan if v is None else v for v in z], dtype=float)
+        self._run_bank(t, blocks, weights, fx_bank, hx_bank, zz, np.asarray(R, dtype=float),
+                       np.array(Q, dtype=float), resets)
+
     def _step_cells(self, t: float, dt: float, i_bus: float) -> None:
-        cfg = self.config
+        cfg, k = self.config, self._k
         i0, i1 = self._string_currents(dt, i_bus)
         R = cfg.cell_voltage_std_v ** 2
+        i_a = np.where(np.arange(NC) < CPS, i0, i1)
+        zs, Qs, resets = [], [], []
         for c, b in enumerate(self._cells):
-            i_a = i0 if c < CPS else i1
-            b.ukf.Q = self._cell_q(b.ukf.x, dt)
             z = float(self._acc_v[c]) if self._acc_vseen[c] else None
+            zs.append(z)
+            Qs.append(self._cell_q(b.ukf.x, dt))
 
-            def reset(b=b, c=c, z=z, i_a=i_a):
+            def reset(b=b, c=c, z=z, i_a=float(i_a[c])):
                 f = min(max(float(b.ukf.x[3]), 0.05), 1.95)
                 f_std = math.sqrt(max(float(b.ukf.P[3, 3]), 0.0)) if np.all(
                     np.isfinite(b.ukf.P)) else self.nominal.capacity[c].std
@@ -694,30 +826,41 @@ class Estimator:
                 soc = self._soc_from_voltage(v, i_a, f)
                 self._set_cell(b, c, soc, cfg.soc_std0 * 0.2, i_a, f, f_std)
 
-            self._run_block(t, b, z, R, reset, {'dt': dt, 'i_a': i_a})
-            self._vhat[c] = cell_hx(b.ukf.x, self._k)[0]
+            resets.append(reset)
+        self._run(t, self._cells, _W4, zs, [R] * NC, Qs, resets,
+                  [{'dt': dt, 'i_a': float(i_a[c])} for c in range(NC)], [None] * NC,
+                  lambda sg, rows=slice(None): cell_fx_bank(sg, dt, i_a[rows, None], k),
+                  lambda sg, rows=slice(None): cell_hx_bank(sg, k))
+        self._vhat = cell_hx_bank(np.array([b.ukf.x for b in self._cells]), k)
 
     def _step_thermal(self, t: float, dt: float) -> None:
         cfg = self.config
         s2 = dt / 1.0
         R = cfg.motor_temp_std ** 2
         hd = self.params.winding_to_surface_w_k
+        Q = np.diag([cfg.winding_temp_q_std ** 2 * s2, cfg.surface_temp_q_std ** 2 * s2])
+        heat = np.array(self._heat, dtype=float)
+        zs, resets = [], []
         for wi, b in enumerate(self._thermal):
-            b.ukf.Q = np.diag([cfg.winding_temp_q_std ** 2 * s2, cfg.surface_temp_q_std ** 2 * s2])
             z = float(self._acc_ts[wi]) if self._acc_tseen[wi] else None
-            heat = float(self._heat[wi])
+            zs.append(z)
 
-            def reset(b=b, z=z, heat=heat):
+            def reset(b=b, z=z, heat=float(heat[wi])):
                 ts = z if z is not None else float(b.ukf.x[1])
                 b.set([ts + heat / hd, ts], np.diag([cfg.winding_temp_std0 ** 2,
                                                      cfg.surface_temp_std0 ** 2]))
 
-            self._run_block(t, b, z, R, reset, {'dt': dt, 'heat_w': heat})
+            resets.append(reset)
+        phi, gam = self._thermal_matrices(dt)
+        drive = np.stack([heat, np.full(NW, self.params.ambient_temp_degc)], axis=1) @ gam.T
+        self._run(t, self._thermal, _W2, zs, [R] * NW, [Q] * NW, resets,
+                  [{'dt': dt, 'heat_w': float(h)} for h in heat], [None] * NW,
+                  lambda sg, rows=slice(None): sg @ phi.T + drive[rows, None, :],
+                  lambda sg, rows=slice(None): sg[..., 1])
 
     def _step_parasitic(self, t: float, dt: float) -> None:
         cfg = self.config
         b = self._par
-        b.ukf.Q = np.array([[cfg.parasitic_q_std_a ** 2 * dt]])
         z, R = None, 0.0
         if self._acc_nres:
             z = self._acc_res / self._acc_nres
@@ -727,7 +870,9 @@ class Estimator:
             x = z if z is not None else self.nominal.parasitic.mean
             b.set([x], [[max(R, cfg.parasitic_model_std_a ** 2) * 4.0]])
 
-        self._run_block(t, b, z, R, reset, {'dt': dt})
+        self._run(t, [b], _W1, [z], [R], [np.array([[cfg.parasitic_q_std_a ** 2 * dt]])],
+                  [reset], [{'dt': dt}], [None], lambda sg, rows=slice(None): sg,
+                  lambda sg, rows=slice(None): sg[..., 0])
 
     def _step_friction(self, t: float, dt: float) -> None:
         cfg, p = self.config, self.params
@@ -741,8 +886,9 @@ class Estimator:
         cd = p.half_diagonal_m * math.cos(p.gamma_rad)
         r, mus = p.wheel_radius_m, p.slip_friction_n_s_m
         ilim = 0.95 * p.controller_supply_current_limit_a
+        Q = np.array([[cfg.friction_q_std ** 2 * dt]])
+        zs, resets = [], []
         for wi, b in enumerate(self._fric):
-            b.ukf.Q = np.array([[cfg.friction_q_std ** 2 * dt]])
             w = float(wm[wi])
             steady = (have_w[wi] and self._acc_niw[wi] > 0 and math.isfinite(v_body)
                       and abs(w) >= cfg.friction_min_speed_rad_s
@@ -757,6 +903,7 @@ class Estimator:
                      - p.rolling_static_torque_nm * sg - p.rolling_viscous_nms * w
                      - mus * r * (r * w - v_body) + _SIDE[wi] * r * p.rotational_friction_n_s_m
                      * cd * om)
+            zs.append(z)
 
             def reset(b=b, z=z, w=w):
                 m = 1.0
@@ -765,10 +912,24 @@ class Estimator:
                     m = self._axle.factor_from_added_torque(added, w) if added > 0 else 1.0
                 b.set([m], [[cfg.friction_std0 ** 2]])
 
-            self._run_block(t, b, z, cfg.friction_torque_std_nm ** 2, reset, {'dt': dt},
-                            {'speed': w})
+            resets.append(reset)
+        speed = np.array(wm, dtype=float)
+        self._run(t, self._fric, _W1, zs, [cfg.friction_torque_std_nm ** 2] * NW, [Q] * NW,
+                  resets, [{'dt': dt}] * NW, [{'speed': float(v)} for v in speed],
+                  lambda sg, rows=slice(None): sg,
+                  lambda sg, rows=slice(None): self._friction_torque_bank(sg[..., 0],
+                                                                          speed[rows, None]))
+        for b in self._fric:
             if b.ukf.x[0] < 0.0:     # a factor below 0 is not physical; m >= 0
                 b.ukf.x[0] = 0.0
+
+    def _friction_torque_bank(self, m: np.ndarray, speed: np.ndarray) -> np.ndarray:
+        """``AxleFriction.torque_nm(speed, m)`` elementwise (kernels.axle_friction_terms)."""
+        a = self._axle
+        added = (m - 1.0) * (a.coulomb_nm + a.viscous_nms * a.reference_speed_rad_s)
+        tc = a.coulomb_nm + a.fault_coulomb_share * added
+        mv = a.viscous_nms + (1.0 - a.fault_coulomb_share) * added / a.reference_speed_rad_s
+        return np.copysign(tc, speed) * (speed != 0.0) + mv * speed
 
     # ----------------------------------------------------------------- outputs
     def estimate(self) -> RoverEstimate:

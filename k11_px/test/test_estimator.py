@@ -2,7 +2,6 @@
 joint estimation of SOC, winding temperature, parasitic current, friction and capacity
 on simulated drives (seeded, with the simulator's sensor noise). ROS-free."""
 import math
-import time
 
 import numpy as np
 import pytest
@@ -325,22 +324,17 @@ def test_bad_inputs():
     assert Estimator(P).health()[0] == 3
 
 
-def test_cost():
-    """Per-call cost at 20 Hz and the cost of one filter step (all 33 filters)."""
+def test_filters_step_once_per_filter_period():
+    """``update`` accumulates at 20 Hz and the filters step at filter_period_s (1 s).
+    What a step costs is measured by benchmarks/bench_estimator.py, not here."""
     sim = Simulator(P, seed=9, initial_soc=0.5)
     cmd = straight_command(P, 0.5)
     est = Estimator(P)
-    rds = readings(sim, cmd, 30.0)
-    between, steps = [], []
-    for rd in rds:
+    steps = []
+    for rd in readings(sim, cmd, 30.0):
         t_step = est._t_step
-        a = time.perf_counter()
         est.update(rd, cmd, rd.stamp_s)
-        d = time.perf_counter() - a
-        (steps if est._t_step != t_step and rd.stamp_s > 2 else between).append(d)
-    per_call, per_step = np.median(between) * 1e6, np.median(steps) * 1e3
-    print(f'estimator: {per_call:.1f} us per update between steps, {per_step:.2f} ms per '
-          f'filter step, {np.mean(between + steps) * 1e6:.0f} us per call on average')
-    assert len(steps) >= 25
-    assert per_call < 200.0
-    assert per_step < 100.0
+        if est._t_step != t_step:
+            steps.append(est._t_step)
+    assert 28 <= len(steps) <= 31
+    assert np.allclose(np.diff(steps)[1:], 1.0, atol=0.051)
