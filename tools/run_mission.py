@@ -26,6 +26,8 @@ The run folder gets:
     run.npz            the record (k11_core.report.RunRecord.load)
     diagnoses.jsonl    every /k11/diagnosis message, one JSON object a line, per
                        diagnoser in the order received (k11_dx.scorecard.records)
+    prognoses.jsonl    every /k11/prognosis message, one JSON object a line, in the
+                       order received (infinite RULs as null)
     run_info.json      how it ran: command, wall time, exit code, graph, ROS domain,
                        CPU time and peak memory per process
     graph.launch.yaml  the exact graph of the run (substituted), to start it again
@@ -93,6 +95,7 @@ RECORDER = 'k11_recorder'
 ROLES = ('dx', 'px', 'dm')
 ORACLE = 'k11_dx_oracle'  # the process and sync participant of --oracle-diagnosis
 DIAGNOSES_FILE = 'diagnoses.jsonl'
+PROGNOSES_FILE = 'prognoses.jsonl'
 MAX_SPEED_M_S = 1.6  # the rover's wheel speed limit (8 rad/s) times the wheel radius (0.2 m)
 DEFAULT_MAX_SIM_TIME_S = 30000.0
 MAX_SIM_TIME_S = 1.0e7  # the simulator's duration_s limit (k11_core.faults.MAX_TIME_S)
@@ -391,6 +394,7 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
         Diagnosis,
         GroundTruth,
         MissionProgress,
+        Prognosis,
         SyncAck,
         SyncBlock,
         WaypointList,
@@ -400,7 +404,7 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
         """Collects what the run did from the graph; decides at block boundaries when it ends."""
 
         INPUTS = (topics.GROUND_TRUTH, topics.STD_ODOM_ESTIMATE, topics.MISSION_PROGRESS,
-                  topics.DIAGNOSIS)
+                  topics.DIAGNOSIS, topics.PROGNOSIS)
 
         def __init__(self, node: Node) -> None:
             self.node = node
@@ -418,6 +422,7 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
             self.acks = {}
             self.diagnoses = {}  # diagnoser -> [record dict], each in the order received
             self.diagnosis_status = {}
+            self.prognoses = []  # [record dict] in the order received
             self.sync = SyncParticipant(node, RECORDER, self.INPUTS, self.on_block,
                                         ready=self.matched)
             quiet = quiet_subscription()
@@ -431,6 +436,8 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
                 node.create_subscription(MissionProgress, topics.MISSION_PROGRESS,
                                          self.on_progress, topics.LATCHED_READER_QOS),
                 node.create_subscription(Diagnosis, topics.DIAGNOSIS, self.on_diagnosis,
+                                         topics.LATCHED_READER_QOS),
+                node.create_subscription(Prognosis, topics.PROGNOSIS, self.on_prognosis,
                                          topics.LATCHED_READER_QOS)]
             node.create_subscription(SyncBlock, topics.SYNC_BLOCK, self.on_sync_block,
                                      topics.SYNC_READER_QOS)
@@ -479,6 +486,15 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
                     print(diagnosis_line(record), flush=True)
             finally:
                 self.sync.received(topics.DIAGNOSIS)
+
+        def on_prognosis(self, msg: Prognosis) -> None:
+            try:
+                record = prognosis_record(msg)
+                self.prognoses.append(record)
+                if not args.quiet:
+                    print(prognosis_line(record), flush=True)
+            finally:
+                self.sync.received(topics.PROGNOSIS)
 
         def on_truth(self, msg: GroundTruth) -> None:
             self.truth = msg
@@ -554,6 +570,23 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
                                 'magnitude_std': number(c.magnitude_std)}
                                for c in msg.candidates]}
 
+    def prognosis_record(msg: Prognosis) -> Dict[str, Any]:
+        """A Prognosis as plain JSON data; infinite times (event not within the
+        horizon) and NaN as null."""
+        def number(x: float) -> Optional[float]:
+            return float(x) if math.isfinite(x) else None
+        return {'prognoser': str(msg.prognoser),
+                'stamp_s': time_to_seconds(msg.header.stamp),
+                'prediction_time_s': time_to_seconds(msg.prediction_time),
+                'horizon_s': number(msg.horizon_s), 'plan_id': int(msg.plan_id),
+                'conditioned_speed_m_s': number(msg.conditioned_speed_m_s),
+                'events': [{'event': str(e.event), 'time_of_event_s': number(e.time_of_event_s),
+                            'rul_mean_s': number(e.rul_mean_s), 'rul_std_s': number(e.rul_std_s),
+                            'percentiles': [float(v) for v in e.percentiles],
+                            'rul_percentiles_s': [number(v) for v in e.rul_percentiles_s],
+                            'probability_within_horizon': number(e.probability_within_horizon)}
+                           for e in msg.events]}
+
     def truth_row(msg: GroundTruth, t_s: float) -> np.ndarray:
         soc_a, soc_b = per_string_mean(msg.cell_soc)
         values = {
@@ -591,6 +624,29 @@ def diagnosis_line(record: Dict[str, Any]) -> str:
     return (f"  t={record['stamp_s']:8.2f} s  dx {record['diagnoser'] or '(unnamed)'}: {name}"
             + (f"  {', '.join(parts)}" if parts else '')
             + (f' and {more} more' if more > 0 else ''))
+
+
+def prognosis_line(record: Dict[str, Any]) -> str:
+    """A progress line for a prognosis: each constraint's median RUL (or none within the
+    horizon) and its probability within the horizon."""
+    parts = []
+    for e in record['events']:
+        pct = dict(zip(e['percentiles'], e['rul_percentiles_s']))
+        median = pct.get(50.0)
+        if median is None and e['rul_mean_s'] is None:
+            parts.append(f"{e['event']} none within {record['horizon_s'] or 0:.0f} s")
+        else:
+            rul = median if median is not None else e['rul_mean_s']
+            p = e['probability_within_horizon']
+            parts.append(f"{e['event']} RUL p50 {rul:.0f} s"
+                         + (f' (P {p:.2f})' if p is not None and p < 0.995 else ''))
+    return (f"  t={record['prediction_time_s']:8.2f} s  px {record['prognoser'] or '(unnamed)'}"
+            f" (plan {record['plan_id']}): " + ('; '.join(parts) if parts else 'no events'))
+
+
+def prognoses_jsonl(prognoses: List[Dict[str, Any]]) -> str:
+    """One JSON object a line, in the order received."""
+    return ''.join(json.dumps(rec, sort_keys=True, allow_nan=False) + '\n' for rec in prognoses)
 
 
 def diagnoses_jsonl(diagnoses: Dict[str, List[Dict[str, Any]]]) -> str:
@@ -797,6 +853,7 @@ def save_results(args: argparse.Namespace, out: str, scenario: Scenario, mission
     try:
         record.save(os.path.join(out, 'run.npz'))
         atomic_write(os.path.join(out, DIAGNOSES_FILE), diagnoses_jsonl(runner.diagnoses))
+        atomic_write(os.path.join(out, PROGNOSES_FILE), prognoses_jsonl(runner.prognoses))
         atomic_write(os.path.join(out, 'summary.txt'), text + '\n')
         atomic_write(os.path.join(out, 'graph.launch.yaml'), to_yaml(graph))
         atomic_write(os.path.join(out, 'run_info.json'), json.dumps(info, indent=2) + '\n')
@@ -813,6 +870,7 @@ def save_results(args: argparse.Namespace, out: str, scenario: Scenario, mission
         return exit_code or EXIT_SAVE_FAILED
     print(text)
     print(f'run folder: {out} (mission.png, summary.txt, run.npz, {DIAGNOSES_FILE}, '
+          f'{PROGNOSES_FILE}, '
           'run_info.json, graph.launch.yaml, logs/)')
     return exit_code
 

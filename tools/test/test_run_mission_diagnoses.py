@@ -54,3 +54,21 @@ def test_the_diagnoses_file_is_grouped_by_diagnoser_and_reads_back():
     line = run_mission.diagnosis_line(rec)
     assert 'dx qed: IDENTIFIED' in line and 'parasitic_load 0.1 (w 1.00)' in line
     assert '50.25 s' in line
+
+
+def test_the_prognoses_file_and_progress_line():
+    rec = {'prognoser': 'k11_px/ukf_ut', 'stamp_s': 310.0, 'prediction_time_s': 300.0,
+           'horizon_s': 20000.0, 'plan_id': 1, 'conditioned_speed_m_s': 0.5, 'events': [
+               {'event': 'battery_eod', 'time_of_event_s': 13800.0, 'rul_mean_s': 13500.0,
+                'rul_std_s': 200.0, 'percentiles': [5.0, 50.0, 95.0],
+                'rul_percentiles_s': [13100.0, 13480.0, 13900.0],
+                'probability_within_horizon': 1.0},
+               {'event': 'winding_overtemp:BL', 'time_of_event_s': None, 'rul_mean_s': None,
+                'rul_std_s': None, 'percentiles': [5.0, 50.0, 95.0],
+                'rul_percentiles_s': [None, None, None], 'probability_within_horizon': 0.0}]}
+    text = run_mission.prognoses_jsonl([rec, rec])
+    assert [json.loads(line) for line in text.splitlines()] == [rec, rec]
+    line = run_mission.prognosis_line(rec)
+    assert 't=  300.00 s  px k11_px/ukf_ut (plan 1)' in line
+    assert 'battery_eod RUL p50 13480 s' in line
+    assert 'winding_overtemp:BL none within 20000 s' in line
