@@ -80,7 +80,7 @@ def _run(engine, readings, cmd, diagnose_at):
     out = []
     for rd in readings:
         if diagnose_at <= rd.stamp_s < diagnose_at + 0.05:
-            est.apply_diagnosis(3, [Candidate('parasitic_load', 1.0, 0.1, 0.01)])
+            est.apply_diagnosis(3, [Candidate('parasitic_load', 0.1, 1.0, 0.01)])
         est.update(rd, cmd, rd.stamp_s)
         if abs(rd.stamp_s - round(rd.stamp_s)) < 1e-6:
             out.append(est.estimate())
