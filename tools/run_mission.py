@@ -28,6 +28,10 @@ The run folder gets:
                        diagnoser in the order received (k11_dx.scorecard.records)
     prognoses.jsonl    every /k11/prognosis message, one JSON object a line, in the
                        order received (infinite RULs as null)
+    prognosis_*.png    when a prognoser ran: per constraint (battery EOD, the first
+                       winding over-temperature) the predicted RUL against the truth
+                       with its alpha cone if the event happened (the metrics are in
+                       the summary), else the predicted time of the event
     run_info.json      how it ran: command, wall time, exit code, graph, ROS domain,
                        CPU time and peak memory per process
     graph.launch.yaml  the exact graph of the run (substituted), to start it again
@@ -644,6 +648,19 @@ def prognosis_line(record: Dict[str, Any]) -> str:
             f" (plan {record['plan_id']}): " + ('; '.join(parts) if parts else 'no events'))
 
 
+def prognosis_summary(prognoses: List[Dict[str, Any]], eol_events: Sequence[Tuple],
+                      out: str) -> str:
+    """Summary lines of the run's prognoses, scored against the run's EOL events where
+    they happened (k11_px.run_report); writes prognosis_*.png into the run folder."""
+    try:
+        from k11_px.run_report import score_run
+        scores = score_run(prognoses, [(e[0], e[1]) for e in eol_events], out)
+    except (ImportError, ValueError) as exc:
+        return f'  prognosis:    not scored ({exc})'
+    return '\n'.join(f"  {'prognosis:' if k == 0 else '':<13} {s.line()} ({s.figure})"
+                     for k, s in enumerate(scores))
+
+
 def prognoses_jsonl(prognoses: List[Dict[str, Any]]) -> str:
     """One JSON object a line, in the order received."""
     return ''.join(json.dumps(rec, sort_keys=True, allow_nan=False) + '\n' for rec in prognoses)
@@ -854,6 +871,8 @@ def save_results(args: argparse.Namespace, out: str, scenario: Scenario, mission
         record.save(os.path.join(out, 'run.npz'))
         atomic_write(os.path.join(out, DIAGNOSES_FILE), diagnoses_jsonl(runner.diagnoses))
         atomic_write(os.path.join(out, PROGNOSES_FILE), prognoses_jsonl(runner.prognoses))
+        if runner.prognoses:
+            text += '\n' + prognosis_summary(runner.prognoses, runner.eol_events, out)
         atomic_write(os.path.join(out, 'summary.txt'), text + '\n')
         atomic_write(os.path.join(out, 'graph.launch.yaml'), to_yaml(graph))
         atomic_write(os.path.join(out, 'run_info.json'), json.dumps(info, indent=2) + '\n')

@@ -82,22 +82,29 @@ def rul_figure(path: str, times_s, rul_mean_s, eol_s: float, rul_p05_s=None, rul
 
 def time_to_limit_figure(path: str, times_s, t_mean_s, t_true_s: float, t_early_s=None,
                          t_late_s=None, t_model_s=None,
-                         title: str = 'Time of winding reaching 70 degC') -> str:
+                         title: str = 'Time of winding reaching 70 degC',
+                         predictor: str = 'GPR') -> str:
     """Predicted event time (mean, band from t_early to t_late; optional model-based
-    prediction) at each prediction time against the true event time (NaN: none)."""
+    prediction) at each prediction time against the true event time (NaN: none; the
+    axis then spans the finite predictions). ``predictor`` names the series."""
     path = _path(path)
     t = _arr(times_s, 'times_s')
     m = _arr(t_mean_s, 't_mean_s', t.size, allow_inf=True)
     fig, ax = plt.subplots(figsize=(7, 4.5), dpi=100)
     try:
-        top = (t_true_s if math.isfinite(t_true_s) else float(np.max(t))) * 1.8
+        if math.isfinite(t_true_s):
+            top = t_true_s * 1.8
+        else:
+            seen = np.concatenate([t, m[np.isfinite(m)]])
+            top = float(np.max(seen)) * 1.15
         clip = lambda v: np.minimum(v, top)          # noqa: E731 (inf drawn at the top)
         if t_early_s is not None and t_late_s is not None:
             lo = _arr(t_early_s, 't_early_s', t.size, allow_inf=True)
             hi = _arr(t_late_s, 't_late_s', t.size, allow_inf=True)
             ax.fill_between(t, clip(lo), clip(hi), color='tab:orange', alpha=0.3,
-                            label='GPR band')
-        ax.plot(t, clip(m), 'o-', color='tab:orange', ms=3, label='GPR mean')
+                            label=f'{predictor} band')
+        ax.plot(t, clip(m), 'o-', color='tab:orange', ms=3, label=f'{predictor} median'
+                if predictor != 'GPR' else 'GPR mean')
         if t_model_s is not None:
             mm = _arr(t_model_s, 't_model_s', t.size, allow_inf=True)
             ax.plot(t, clip(mm), 's--', color='tab:purple', ms=3, label='model-based')

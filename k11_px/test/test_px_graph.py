@@ -29,6 +29,12 @@ def test_qed_diagnosis_moves_the_eod_prognosis_through_the_graph(tmp_path, ros_d
     assert result.returncode == 0, result.stdout + result.stderr
     records = [json.loads(line) for line in (out / 'prognoses.jsonl').read_text().splitlines()]
     assert ' px k11_px' in result.stdout
+    # The summary scores the prognoses; the run ends before the EOD: the last prediction.
+    assert 'prognosis:    battery_eod:' in result.stdout and 'last prediction: at' in \
+        result.stdout, result.stdout
+    assert (out / 'prognosis_battery_eod.png').exists()
+    assert 'battery_eod' in (out / 'summary.txt').read_text()
+    assert 'winding_overtemp (any wheel): 3 predictions' in result.stdout
     before = [r for r in records if r['prediction_time_s'] < 50.0]
     after = [r for r in records if r['prediction_time_s'] >= 51.0]
     assert before and len(after) >= 2, records
