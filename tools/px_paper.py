@@ -75,6 +75,23 @@ def _run(args):
     return run_case(replace(case, method=method))
 
 
+def _in_bounds(result, alpha: float) -> str:
+    """' (k of n; out at lambda ...)' for the median RULs of the predictions before the
+    event, from lambda = 0.1 on."""
+    import numpy as np
+
+    from k11_px.metrics import alpha_lambda, profile
+    pts = [p for p in result.points if p.t_s < result.true_event_s]
+    if not pts:
+        return ''
+    al = alpha_lambda(profile(np.array([p.t_s for p in pts]),
+                              np.array([p.rul_p50_s for p in pts]), result.true_event_s,
+                              t_p_s=pts[0].t_s), alpha, 0.1)
+    n, k = int(al.in_bounds.size), int(np.sum(al.in_bounds))
+    out = ', '.join(f'{lam:.2f}' for lam, ok in zip(al.lambdas, al.in_bounds) if not ok)
+    return f' ({k} of {n}' + (f'; out at λ {out})' if out else ')')
+
+
 def _met(ok: bool) -> str:
     return 'met' if ok else 'not met'
 
@@ -131,6 +148,10 @@ def main(argv=None) -> int:
              'RUL against the true RUL of the same run (metrics: α-λ from λ = 0.1 with '
              'β = 0.5 of the mass, RA at λ = 0.1, CRA from λ = 0.1, prognostic horizon at '
              'α = 0.05, progpy\'s "first" rule). Times in s.', '',
+             'The α-λ 0.05 column also gives how many predictions from λ = 0.1 on are in '
+             'the ±5 % bounds, and the λ of those that are not: close to the event the '
+             'bound shrinks to seconds (5 % of a 13 s RUL is 0.65 s), below what the '
+             'estimate of an unmeasured winding temperature can give.', '',
              '| case | target | paper | truth (this run) | first prediction p50 [p5, p95] '
              '(true RUL) | α-λ 0.05 | α-λ 0.2 | RA(λ=0.1) | CRA | PH(0.05) | predictions, '
              'wall per prediction |', '|' + '---|' * 11]
@@ -151,7 +172,8 @@ def main(argv=None) -> int:
         lines.append(
             f'| {r.case.name}: {r.case.description} | {r.case.event} | {r.case.paper} | '
             f'{truth} | {firsttext} | '
-            + (f'{_met(s.alpha_lambda_005)} | {_met(s.alpha_lambda_020)} | '
+            + (f'{_met(s.alpha_lambda_005)}{_in_bounds(r, 0.05)} | '
+               f'{_met(s.alpha_lambda_020)}{_in_bounds(r, 0.2)} | '
                f'{s.ra_at_lambda:.3f} | {s.cra:.3f} | {_fmt(s.ph_005_s)} | '
                if s is not None else '— | — | — | — | — | ')
             + f'{len(pts)}, {mean_wall:.2f} s |')
