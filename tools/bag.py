@@ -1,0 +1,118 @@
+#!/usr/bin/env python3
+"""Bags of K11 runs from the command line (rosbag2, MCAP or sqlite3; k11_core.bags).
+
+    tools/bag.py info BAG [BAG ...]      topics, types, counts, QoS, duration, size
+    tools/bag.py repair BAG [-o OUT]     rewrite what a killed recording left into a closed bag
+    tools/bag.py check BAG               read every message back, decoding it (exit 1 on a problem)
+
+Exit codes: 0 fine, 1 a bag problem (the message names the file and what), 2 usage.
+``./k11 bag ...`` runs this; ``./k11 replay BAG ...`` plays a bag into the graph
+(k11_conversions bag_replay). :func:`recorder_process` gives the mission runner the
+recorder of a graph (``--record``).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from typing import List, Optional, Sequence, Tuple
+
+TOOLS = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(TOOLS)
+sys.path.insert(0, os.path.join(ROOT, 'src', 'k11_core'))
+sys.path.insert(0, TOOLS)
+
+from k11_graph import Graph, ProcessSpec  # noqa: E402
+
+RECORDER_NAME = 'k11_bag_recorder'
+
+
+def recorder_process(bag_dir: str, topics: Sequence[str] = (), storage: str = 'mcap',
+                     compression: str = 'zstd', sync: bool = True,
+                     custom_data: Optional[dict] = None,
+                     name: str = RECORDER_NAME) -> ProcessSpec:
+    """The recorder as a process of a graph (tools/k11_graph.py): ``bag_record`` writing
+    ``bag_dir`` (must not exist) on simulated time; ``topics`` empty = the topic map.
+    With ``sync`` it is a sync participant named ``name``: add ``name`` to the
+    simulator's ``sync_participants`` (see :func:`with_recorder`)."""
+    params: List[Tuple[str, object]] = [
+        ('output', os.path.abspath(bag_dir)), ('storage', storage),
+        ('compression', compression), ('sync', bool(sync)), ('use_sim_time', True)]
+    if topics:
+        params.append(('topics', ','.join(topics)))
+    if custom_data:
+        params.append(('custom_data', ','.join(f'{k}={v}' for k, v in custom_data.items())))
+    return ProcessSpec(label=name, kind='node', package='k11_conversions',
+                       executable='bag_record', node_name=name, parameters=tuple(params))
+
+
+def with_recorder(graph: Graph, participants: Sequence[str], bag_dir: str,
+                  **options: object) -> Tuple[Graph, List[str]]:
+    """``graph`` with the recorder process appended and ``participants`` with its name
+    (when synced). The simulator reads ``sync_participants`` when the graph file is
+    loaded: load it again with the returned list (as run_mission's build_graph does
+    for --dx) before starting it."""
+    spec = recorder_process(bag_dir, **options)
+    names = list(participants)
+    if options.get('sync', True) and spec.label not in names:
+        names.append(spec.label)
+    return (Graph(path=graph.path, args=dict(graph.args), processes=graph.processes + (spec,)),
+            names)
+
+
+def _info(args: argparse.Namespace) -> int:
+    from k11_core import bags
+    code = 0
+    for path in args.bags:
+        try:
+            print(bags.format_info(bags.info(path)))
+        except bags.BagError as exc:
+            print(f'bag: {exc}', file=sys.stderr)
+            code = 1
+    return code
+
+
+def _repair(args: argparse.Namespace) -> int:
+    from k11_core import bags
+    try:
+        report = bags.repair(args.bag, args.output)
+    except bags.BagError as exc:
+        print(f'bag: {exc}', file=sys.stderr)
+        return 1
+    print(f'repaired {report.source} -> {report.output}: {report.messages} messages from '
+          f'{report.chunks} complete chunk(s), {report.dropped_bytes} trailing bytes dropped; '
+          + ', '.join(f'{t} {n}' for t, n in sorted(report.topics.items())))
+    return 0
+
+
+def _check(args: argparse.Namespace) -> int:
+    from k11_core import bags
+    try:
+        with bags.BagReader(args.bag) as reader:
+            n = sum(1 for _ in reader.messages(deserialize=True))
+    except bags.BagError as exc:
+        print(f'bag: {exc}', file=sys.stderr)
+        return 1
+    print(f'{args.bag}: {n} messages, every one decoded')
+    return 0
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog='bag', description=__doc__.split('\n')[0])
+    sub = parser.add_subparsers(dest='cmd', required=True)
+    p = sub.add_parser('info', help='what a bag holds')
+    p.add_argument('bags', nargs='+')
+    p.set_defaults(run=_info)
+    p = sub.add_parser('repair', help='rewrite a killed MCAP recording into a closed bag')
+    p.add_argument('bag')
+    p.add_argument('-o', '--output', help='new bag folder (default BAG.repaired)')
+    p.set_defaults(run=_repair)
+    p = sub.add_parser('check', help='read and decode every message')
+    p.add_argument('bag')
+    p.set_defaults(run=_check)
+    args = parser.parse_args(argv)
+    return args.run(args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
