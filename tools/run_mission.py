@@ -35,6 +35,7 @@ The run folder gets:
     run_info.json      how it ran: command, wall time, exit code, graph, ROS domain,
                        CPU time and peak memory per process
     graph.launch.yaml  the exact graph of the run (substituted), to start it again
+    bag/               with --record: the run as a rosbag2 MCAP bag (bags/README.md)
     logs/              each process's log
 
 Exit codes: 0 the run ended as a mission does (complete, EOL event, max sim
@@ -97,7 +98,8 @@ DEFAULT_GRAPH = os.path.join(TOOLS, 'graphs', 'reference.launch.yaml')
 RECORD_PERIOD_S = 1.0  # simulated s between recorded samples (plots, summary)
 RECORDER = 'k11_recorder'
 ROLES = ('dx', 'px', 'dm')
-ORACLE = 'k11_dx_oracle'  # the process and sync participant of --oracle-diagnosis
+ORACLE = 'k11_dx_oracle'
+BAG_RECORDER = 'k11_bag_recorder'  # the process and sync participant of --record  # the process and sync participant of --oracle-diagnosis
 DIAGNOSES_FILE = 'diagnoses.jsonl'
 PROGNOSES_FILE = 'prognoses.jsonl'
 MAX_SPEED_M_S = 1.6  # the rover's wheel speed limit (8 rad/s) times the wheel radius (0.2 m)
@@ -184,6 +186,14 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     p.add_argument('--no-sync', action='append', default=[], choices=ROLES, metavar='ROLE',
                    help='do not wait for this role at the sync point (a node that does not '
                         'speak SyncAck; the run is then not reproducible)')
+    p.add_argument('--record', nargs='?', const='', default=None, metavar='BAG_DIR',
+                   help='record the run as a rosbag2 bag (k11_conversions bag_record, a sync '
+                        'participant: nothing published is lost): into BAG_DIR (must not '
+                        'exist), default <run folder>/bag; see bags/README.md')
+    p.add_argument('--record-topics', default='', metavar='T1,T2',
+                   help='topics to record (default: every topic of the topic map)')
+    p.add_argument('--record-storage', choices=('mcap', 'sqlite3'), default='mcap',
+                   help='bag storage (default mcap)')
     p.add_argument('--quiet', action='store_true', help='no progress lines')
     return p.parse_args(argv)
 
@@ -316,6 +326,8 @@ def build_graph(args: argparse.Namespace, scenario_file: str) -> Tuple[Graph, Li
                 participants.append(label)
     if args.oracle_diagnosis is not None and ORACLE not in participants:
         participants.append(ORACLE)
+    if args.record is not None and BAG_RECORDER not in participants:
+        participants.append(BAG_RECORDER)   # its process is added once the folder exists
     # Read again with the final participant list, so the simulator's parameter carries it.
     try:
         graph = load_graph(args.graph, arg_values={'sync_participants': ','.join(participants),
@@ -728,6 +740,19 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except (OSError, UsageError) as exc:
         print(f'run_mission: cannot create the run folder: {exc}', file=sys.stderr)
         return EXIT_USAGE
+    if args.record is not None:
+        from bag import recorder_process
+        bag_dir = os.path.abspath(args.record or os.path.join(out, 'bag'))
+        if os.path.exists(bag_dir):
+            print(f'run_mission: --record: {bag_dir} exists (a bag folder must be new)',
+                  file=sys.stderr)
+            return EXIT_USAGE
+        topics_wanted = [t.strip() for t in args.record_topics.split(',') if t.strip()]
+        spec = recorder_process(
+            bag_dir, topics=topics_wanted, storage=args.record_storage, sync=True,
+            custom_data={'scenario': scenario.name, 'seed': scenario.seed,
+                         'source': 'simulator'}, name=BAG_RECORDER)
+        graph = Graph(path=graph.path, args=dict(graph.args), processes=graph.processes + (spec,))
 
     import rclpy
 
@@ -889,7 +914,8 @@ def save_results(args: argparse.Namespace, out: str, scenario: Scenario, mission
         return exit_code or EXIT_SAVE_FAILED
     print(text)
     print(f'run folder: {out} (mission.png, summary.txt, run.npz, {DIAGNOSES_FILE}, '
-          f'{PROGNOSES_FILE}, '
+          f'{PROGNOSES_FILE}, ' + ('bag/, ' if args.record == '' else '')
+          + 
           'run_info.json, graph.launch.yaml, logs/)')
     return exit_code
 

@@ -95,3 +95,21 @@ def test_a_third_party_dx_command_joins_the_sync_point_in_place_of_ours(tmp_path
     assert 'standin_node.py --role dx' in graph and 'name: k11_dx' in graph
     # The stand-in's NOMINAL diagnosis reached the controller through the sync point.
     assert (out / 'logs' / 'k11_dx.log').exists()
+
+
+def test_record_writes_a_bag_with_every_sample(tmp_path, ros_domain_id):
+    """--record: the bag recorder joins the sync point, so the bag holds every 20 Hz
+    sample of the run and the scenario's name and seed."""
+    from k11_core import bags
+    out = tmp_path / 'run'
+    result = subprocess.run(
+        [sys.executable, RUNNER, '--scenario', 'nominal', '--out', str(out), '--record',
+         '--record-topics', '/k11/sensors,/k11/wheel_cmd,/k11/sensors_batch',
+         '--domain-id', str(ros_domain_id), '--max-sim-time', '20', '--wall-timeout', '240'],
+        capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert 'bag/' in result.stdout
+    info = bags.info(str(out / 'bag'))
+    counts = {t.name: t.count for t in info.topics}
+    assert counts == {'/k11/sensors': 400, '/k11/wheel_cmd': 400, '/k11/sensors_batch': 20}
+    assert info.custom_data['scenario'] == 'nominal' and info.custom_data['seed'] == '1'
