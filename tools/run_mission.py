@@ -98,8 +98,8 @@ DEFAULT_GRAPH = os.path.join(TOOLS, 'graphs', 'reference.launch.yaml')
 RECORD_PERIOD_S = 1.0  # simulated s between recorded samples (plots, summary)
 RECORDER = 'k11_recorder'
 ROLES = ('dx', 'px', 'dm')
-ORACLE = 'k11_dx_oracle'
-BAG_RECORDER = 'k11_bag_recorder'  # the process and sync participant of --record  # the process and sync participant of --oracle-diagnosis
+ORACLE = 'k11_dx_oracle'  # the process and sync participant of --oracle-diagnosis
+BAG_RECORDER = 'k11_bag_recorder'  # the process and sync participant of --record
 DIAGNOSES_FILE = 'diagnoses.jsonl'
 PROGNOSES_FILE = 'prognoses.jsonl'
 MAX_SPEED_M_S = 1.6  # the rover's wheel speed limit (8 rad/s) times the wheel radius (0.2 m)
@@ -915,7 +915,7 @@ def save_results(args: argparse.Namespace, out: str, scenario: Scenario, mission
     print(text)
     print(f'run folder: {out} (mission.png, summary.txt, run.npz, {DIAGNOSES_FILE}, '
           f'{PROGNOSES_FILE}, ' + ('bag/, ' if args.record == '' else '')
-          + 
+          +
           'run_info.json, graph.launch.yaml, logs/)')
     return exit_code
 
