@@ -102,9 +102,16 @@ def _progpy_cell(method):
     return float(np.mean(t)), float(np.std(t))
 
 
+_LAST_CPU = [0.0]
+
+
 def _timed(fn, *a, **k):
-    t = time.perf_counter()
+    """Wall time and the result; the process CPU time of the call goes to _LAST_CPU (on
+    this shared machine the wall time includes waiting for a core, the CPU time does
+    not: the goals are per core)."""
+    t, c = time.perf_counter(), time.process_time()
     out = fn(*a, **k)
+    _LAST_CPU[0] = time.process_time() - c
     return time.perf_counter() - t, out
 
 
@@ -128,10 +135,12 @@ def main():
             w, pr = _timed(pred.predict, est, fu, HORIZON_S, method)
             e = pr.event('battery_eod')
             add(f'(a) predict {method} ({pr.n_samples} samples) wall s', w)
+            add(f'(a) predict {method} ({pr.n_samples} samples) CPU s', _LAST_CPU[0])
             add(f'(a) predict {method} EOD RUL mean s', e.rul_mean_s)
             add(f'(a) predict {method} EOD RUL std s', e.rul_std_s)
         w, out = _timed(pred.what_if, est, cands)
         add('(b) what-if 256 plans (x3 samples) wall s', w)
+        add('(b) what-if 256 plans (x3 samples) CPU s', _LAST_CPU[0])
         add('(b) what-if plans completed', sum(o.completed for o in out))
         for method in ('ut', 'mc'):
             w_o, (m_o, s_o) = _timed(_ours_cell, method)
