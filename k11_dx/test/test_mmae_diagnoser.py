@@ -131,3 +131,25 @@ def test_no_false_alarm_at_the_start_of_a_slow_nominal_run():
     states = [st for s in mission_stream(seed=13, duration_s=40.0, cruise_speed_m_s=0.3)
               if (st := dx.update(s.reading, s.command_rad_s)) is not None]
     assert all(s.status == 0 for s in states), [(s.stamp_s, s.status_name) for s in states]
+
+
+@pytest.mark.parametrize('seed', [1000, 4001])
+def test_no_false_alarm_on_the_arc_turn_at_the_first_waypoint(seed):
+    """At the first waypoint (1474 s into the mission) the rover turns on an arc; its
+    inner wheels are dragged and draw only their quiescent current, which the wheel
+    bank's torque balance cannot explain. The bank holds its weights while the rover
+    turns (MmaeConfig.turn_command_rad_s): found by the 10 h false-alarm run, where
+    every mission alarmed there. The diagnoser starts at 1400 s (warm-up included)."""
+    dx = MmaeDiagnoser()
+    alarms, turned = [], False
+    for s in mission_stream(seed=seed, duration_s=1540.0):
+        if s.t_s < 1400.0:
+            continue
+        u = s.command_rad_s
+        turned |= abs(0.5 * (u[0] + u[2]) - 0.5 * (u[1] + u[3])) > 1.0
+        out = dx.update(s.reading, s.command_rad_s)
+        if out is not None and out.status != NOMINAL:
+            alarms.append((s.t_s, out.status_name, [c.fault_id for c in out.candidates][:3]))
+    assert turned, 'the stream no longer turns at the first waypoint; move the window'
+    assert not alarms, alarms
+    assert dx.state().status == NOMINAL

@@ -29,6 +29,18 @@ class MmaeConfig:
     rover starts from rest. Without it an unconverged wheel filter took the start of a
     nominal run at 0.3 m/s (seed 13 of the broad set) for a friction fault at 1 s."""
 
+    turn_command_rad_s: float = 0.2
+    """The wheel bank weighs evidence only while the rover drives straight: when the
+    left and right wheel commands differ by more than this (a turn or pivot, not the
+    controller's heading corrections of a few hundredths), ..."""
+    turn_settle_s: float = 2.0
+    """... and this long after, it keeps its weights. Its torque balance takes each
+    wheel's winding current from the battery-side current; on an arc the inner wheels
+    are dragged, their controllers absorb the winding power and draw only their
+    quiescent current, and the balance fails. Found by 10 h of nominal driving: without
+    the gate the bank called that 'unknown' at the first waypoint of every mission
+    (1474 s)."""
+
     # --- decisions (per bank) ---
     detect_nominal_weight: float = 1e-3
     """DETECTED when the nominal weight falls below this ..."""

@@ -131,6 +131,8 @@ class MmaeDiagnoser:
         self._last_t = math.nan
         self._t_first = math.nan      # stamp of the first sample (the warm-up)
         self._last_w = np.full(4, np.nan)
+        self._cmd = np.zeros(4)              # the wheel command in force, rad/s
+        self._straight_from = -math.inf      # the wheel bank holds until then (a turn)
         self._last_u = 0.0
         self._last_vbus = math.nan
         self._stale = 0
@@ -182,7 +184,11 @@ class MmaeDiagnoser:
         self._missing = tuple(missing)
         trusted, d = self._cells_step(v)
         self._power_step(v, trusted, im, bus, dt, gap)
-        self._wheel_step(v, im, ws, gyro, bus, dt, gap)
+        self._wheel_step(v, im, ws, gyro, bus, dt, gap, self._turning(t))
+        # the command answering this reading is in force until the next one
+        cmd = np.asarray(command_rad_s, dtype=float).reshape(-1)
+        if cmd.shape == (4,) and np.all(np.isfinite(cmd)):
+            self._cmd = cmd
         if not math.isfinite(self._t_first):
             self._t_first = t
         if t - self._t_first < self.cfg.warmup_s:
@@ -275,7 +281,15 @@ class MmaeDiagnoser:
                     f.copy_battery(i, lead)
 
     # ------------------------------------------------------------------ wheels
-    def _wheel_step(self, v, im, ws, gyro, bus, dt, gap):
+    def _turning(self, t: float) -> bool:
+        """True while the command in force turns the rover, and ``turn_settle_s`` after
+        (``MmaeConfig.turn_command_rad_s``)."""
+        u = self._cmd
+        if abs(0.5 * (u[0] + u[2]) - 0.5 * (u[1] + u[3])) > self.cfg.turn_command_rad_s:
+            self._straight_from = t + self.cfg.turn_settle_s
+        return t < self._straight_from
+
+    def _wheel_step(self, v, im, ws, gyro, bus, dt, gap, turning=False):
         p, c = self.p, self.cfg
         w_prev = self._last_w
         self._last_w = ws.copy()
@@ -286,7 +300,7 @@ class MmaeDiagnoser:
                 vbus -= 0.5 * p.string_resistance_ohm * bus
             self._last_vbus = vbus
         vbus = self._last_vbus
-        if gap or not math.isfinite(vbus):
+        if gap or turning or not math.isfinite(vbus):
             return
         ok = np.isfinite(ws) & np.isfinite(w_prev) & np.isfinite(im)
         if ok.sum() < c.min_wheel_rows:
