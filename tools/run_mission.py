@@ -28,6 +28,8 @@ The run folder gets:
                        diagnoser in the order received (k11_dx.scorecard.records)
     prognoses.jsonl    every /k11/prognosis message, one JSON object a line, in the
                        order received (infinite RULs as null)
+    plans.jsonl        every /k11/plan message (the decision maker's plans and
+                       re-plans, with the planner's reason), one JSON object a line
     prognosis_*.png    when a prognoser ran: per constraint (battery EOD, the first
                        winding over-temperature) the predicted RUL against the truth
                        with its alpha cone if the event happened (the metrics are in
@@ -102,6 +104,7 @@ ORACLE = 'k11_dx_oracle'  # the process and sync participant of --oracle-diagnos
 BAG_RECORDER = 'k11_bag_recorder'  # the process and sync participant of --record
 DIAGNOSES_FILE = 'diagnoses.jsonl'
 PROGNOSES_FILE = 'prognoses.jsonl'
+PLANS_FILE = 'plans.jsonl'
 MAX_SPEED_M_S = 1.6  # the rover's wheel speed limit (8 rad/s) times the wheel radius (0.2 m)
 DEFAULT_MAX_SIM_TIME_S = 30000.0
 MAX_SIM_TIME_S = 1.0e7  # the simulator's duration_s limit (k11_core.faults.MAX_TIME_S)
@@ -420,7 +423,7 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
         """Collects what the run did from the graph; decides at block boundaries when it ends."""
 
         INPUTS = (topics.GROUND_TRUTH, topics.STD_ODOM_ESTIMATE, topics.MISSION_PROGRESS,
-                  topics.DIAGNOSIS, topics.PROGNOSIS)
+                  topics.DIAGNOSIS, topics.PROGNOSIS, topics.PLAN)
 
         def __init__(self, node: Node) -> None:
             self.node = node
@@ -439,6 +442,7 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
             self.diagnoses = {}  # diagnoser -> [record dict], each in the order received
             self.diagnosis_status = {}
             self.prognoses = []  # [record dict] in the order received
+            self.plans = []      # every /k11/plan received: [record dict], in order
             self.sync = SyncParticipant(node, RECORDER, self.INPUTS, self.on_block,
                                         ready=self.matched)
             quiet = quiet_subscription()
@@ -454,6 +458,8 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
                 node.create_subscription(Diagnosis, topics.DIAGNOSIS, self.on_diagnosis,
                                          topics.LATCHED_READER_QOS),
                 node.create_subscription(Prognosis, topics.PROGNOSIS, self.on_prognosis,
+                                         topics.LATCHED_READER_QOS),
+                node.create_subscription(WaypointList, topics.PLAN, self.on_plan,
                                          topics.LATCHED_READER_QOS)]
             node.create_subscription(SyncBlock, topics.SYNC_BLOCK, self.on_sync_block,
                                      topics.SYNC_READER_QOS)
@@ -465,8 +471,9 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
             # Goals and plan before anything starts: block 0 waits until the
             # controller holds them (the record then starts at t = 0 with a plan).
             self.sync.publish(self.pub_goals, goals_to_msg(mission), topics.MISSION_GOALS)
-            self.sync.publish(self.pub_plan, plan_to_msg(mission, order, speed, plan_id=1),
-                              topics.PLAN)
+            if args.dm is None:    # else the decision maker owns /k11/plan
+                self.sync.publish(self.pub_plan, plan_to_msg(mission, order, speed,
+                                                             plan_id=1), topics.PLAN)
 
         def other_rover_seen(self) -> bool:
             """More than our one simulator publishing sensors or sync blocks."""
@@ -511,6 +518,23 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
                     print(prognosis_line(record), flush=True)
             finally:
                 self.sync.received(topics.PROGNOSIS)
+
+        def on_plan(self, msg: WaypointList) -> None:
+            try:
+                def number(x: float) -> Optional[float]:
+                    return float(x) if math.isfinite(x) else None
+                record = {'plan_id': int(msg.plan_id), 'planner': str(msg.planner),
+                          'received_at_s': self.block_end_s,
+                          'ids': [int(w.id) for w in msg.waypoints],
+                          'leg_speed_m_s': [float(v) for v in msg.leg_speed_m_s],
+                          'predicted_reward': number(msg.predicted_reward),
+                          'predicted_energy_j': number(msg.predicted_energy_j),
+                          'predicted_duration_s': number(msg.predicted_duration_s)}
+                self.plans.append(record)
+                if not args.quiet and args.dm is not None:
+                    print(plan_line(record), flush=True)
+            finally:
+                self.sync.received(topics.PLAN)
 
         def on_truth(self, msg: GroundTruth) -> None:
             self.truth = msg
@@ -640,6 +664,17 @@ def diagnosis_line(record: Dict[str, Any]) -> str:
     return (f"  t={record['stamp_s']:8.2f} s  dx {record['diagnoser'] or '(unnamed)'}: {name}"
             + (f"  {', '.join(parts)}" if parts else '')
             + (f' and {more} more' if more > 0 else ''))
+
+
+def plan_line(record: Dict[str, Any]) -> str:
+    """A progress line for a new plan from the decision maker."""
+    speeds = sorted(set(record['leg_speed_m_s']))
+    energy = record['predicted_energy_j']
+    return (f"  t={record['received_at_s']:8.2f} s  plan {record['plan_id']} "
+            f"({record['planner']}): {record['ids']} at {speeds} m/s"
+            + (f", predicted reward {record['predicted_reward']:g}"
+               if record['predicted_reward'] is not None else '')
+            + (f', {energy / 3600:.1f} Wh' if energy is not None else ''))
 
 
 def prognosis_line(record: Dict[str, Any]) -> str:
@@ -886,7 +921,8 @@ def save_results(args: argparse.Namespace, out: str, scenario: Scenario, mission
     record = RunRecord(
         scenario=scenario.name, controller=args.controller,
         waypoints=[(w.id, w.x_m, w.y_m, float(w.reward)) for w in mission.waypoints],
-        plan=list(order), cruise_speed_m_s=speed,
+        plan=list(runner.plans[-1]['ids'] if args.dm is not None and runner.plans
+                  else order), cruise_speed_m_s=speed,
         samples=runner.samples(),
         reached=runner.reached, eol_events=runner.eol_events,
         faults=list(runner.faults.values()), end_reason=end_reason,
@@ -896,6 +932,10 @@ def save_results(args: argparse.Namespace, out: str, scenario: Scenario, mission
         record.save(os.path.join(out, 'run.npz'))
         atomic_write(os.path.join(out, DIAGNOSES_FILE), diagnoses_jsonl(runner.diagnoses))
         atomic_write(os.path.join(out, PROGNOSES_FILE), prognoses_jsonl(runner.prognoses))
+        atomic_write(os.path.join(out, PLANS_FILE), prognoses_jsonl(runner.plans))
+        if args.dm is not None and runner.plans:
+            text += '\n' + '\n'.join(f"  {'plans:' if k == 0 else '':<13} {plan_line(r).strip()}"
+                                     for k, r in enumerate(runner.plans))
         if runner.prognoses:
             text += '\n' + prognosis_summary(runner.prognoses, runner.eol_events, out)
         atomic_write(os.path.join(out, 'summary.txt'), text + '\n')
