@@ -14,7 +14,7 @@ from k11_conversions.params import parameter_table_markdown
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NODES = {'k11_sim': 'k11_sim.sim_node', 'k11_lc': 'k11_lc.lc_node', 'k11_dx': 'k11_dx.dx_node',
-         'k11_px': 'k11_px.px_node'}
+         'k11_px': 'k11_px.px_node', 'k11_dm': 'k11_dm.dm_node'}
 
 for package, module in NODES.items():
     table = parameter_table_markdown(importlib.import_module(module).PARAMETERS)

@@ -16,16 +16,21 @@ PACKAGES = {  # package folder -> its Python module folders (code, not tests)
     'k11_hw': ['k11_hw'],
     'k11_dx': ['k11_dx'],
     'k11_px': ['k11_px'],
+    'k11_dm': ['k11_dm'],
 }
 OURS = {'k11_core', 'k11_msgs', 'k11_conversions', 'k11_sim', 'k11_lc', 'k11_hw', 'k11_dx',
         'k11_px', 'k11_dm'}
 ROS = {'rclpy', 'builtin_interfaces', 'std_msgs', 'sensor_msgs', 'nav_msgs', 'diagnostic_msgs',
-       'rosgraph_msgs', 'rcl_interfaces', 'lifecycle_msgs', 'ament_index_python'}
+       'rosgraph_msgs', 'rcl_interfaces', 'lifecycle_msgs', 'ament_index_python', 'std_srvs'}
 # Third-party import name -> the rosdep key a package.xml names it by.
 THIRD_PARTY = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
                'numba': 'python3-numba', 'matplotlib': 'python3-matplotlib',
                'filterpy': 'python3-filterpy', 'can': 'python3-can',
-               'cantools': 'python3-cantools'}
+               'cantools': 'python3-cantools', 'ortools': 'python3-ortools-pip',
+               # rosbags and the codecs it brings (its own dependencies)
+               'rosbags': 'python3-rosbags-pip', 'ruamel': 'python3-rosbags-pip',
+               'lz4': 'python3-rosbags-pip', 'backports': 'python3-rosbags-pip',
+               'compression': 'python3-rosbags-pip'}
 
 
 def declared(package_dir, kinds=('depend', 'exec_depend')):

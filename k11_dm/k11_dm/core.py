@@ -1,0 +1,291 @@
+"""The decision maker as one ROS-free object: what ``dm_node`` wraps (and what tests run
+in process).
+
+``DecisionCore`` keeps what a re-plan needs and decides when one is due:
+
+* ``set_goals(goals)``: the mission goals (``/k11/mission_goals``), a plan at start;
+* ``on_diagnosis(diagnoser, status, candidates)``: the component faults the plan's cost
+  model must include (IDENTIFIED candidates; of an ambiguity group of equal weights the
+  first by id), and the control law the locomotion controller will use (friction-robust
+  on an IDENTIFIED friction, as ``k11_core.lc.diagnosis.DiagnosisBook`` decides for the
+  controller's ``auto`` law); a changed fault set or law triggers a re-plan;
+* ``on_progress(plan_id, reached_ids)``: a newly reached waypoint triggers a re-plan;
+* ``on_prognosis(t_s, plan_id, eol_times_s)``: a re-plan when the prognosis of the plan
+  being executed puts an end-of-life event (median) before the plan's predicted end plus
+  ``prognosis_margin_s``;
+* ``on_energy(energy_used_j)`` and ``on_pose(x, y, heading)``: the battery energy drawn
+  so far (the budget left) and where the rover is (where the plan starts);
+* ``replan(t_s)``: solve (``planner.plan``) from the present state and decide with the
+  hysteresis (``planner.replan_decision``) whether the new plan replaces the current
+  one; returns a ``Decision`` with the plan to publish (or none) and its reason.
+
+The budget at a re-plan is the usable energy of the pack from the mission's initial SOC
+under the diagnosed faults (``RoverCostModel``) minus the energy drawn so far, less the
+energy margin. When no goal is reachable the plan is empty: stop safely, with the
+reason.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from k11_core.faults import parse_fault_id
+from k11_core.lc.diagnosis import DiagnosisBook
+
+from .pareto import DEFAULT_RULE, RULES
+from .planner import SOLVERS, Hysteresis, PlanResult, plan, replan_decision
+from .problem import DEFAULT_SPEEDS_M_S, Budget, Goal, Pose, Problem, RoverCostModel
+
+STATUS_IDENTIFIED = 3
+
+
+@dataclass(frozen=True)
+class DmConfig:
+    """Settings of the decision maker (the node's parameters of the same names)."""
+
+    solver: str = 'exact'
+    """'exact' (subset DP, proven optimum; CP-SAT when it does not finish), 'pc', ..."""
+    rule: str = DEFAULT_RULE
+    """How the chosen plan is picked from the Pareto set (default: most reward, then
+    least energy)."""
+    time_limit_s: float = 2.0
+    """s, wall-time bound of one solve."""
+    seed: int = 0
+    """Seed of the stochastic solvers (pc)."""
+    speeds_m_s: Tuple[float, ...] = DEFAULT_SPEEDS_M_S
+    """Speed levels a leg may take, m/s."""
+    energy_margin: float = 0.05
+    """Share of the budget kept in reserve."""
+    temp_margin_degc: float = 5.0
+    """The thermal life ends this far below the winding limit (70 degC)."""
+    time_limit_mission_s: float = math.inf
+    """s, optional limit on the plan's duration (inf = none)."""
+    initial_soc: Optional[float] = None
+    """The pack's SOC at the mission start; None = the rover model's nominal one."""
+    prognosis_margin_s: float = 300.0
+    """s: a prognosis whose median end of life comes before the plan's predicted end
+    plus this triggers a re-plan."""
+    pareto_points: int = 4
+    """epsilon-constraint solves that trace the Pareto set (0: the solver's plans only)."""
+    hysteresis: Hysteresis = field(default_factory=Hysteresis)
+
+    def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise ValueError(f'solver must be one of {SOLVERS}, got {self.solver!r}')
+        if self.rule not in RULES:
+            raise ValueError(f'rule must be one of {sorted(RULES)}, got {self.rule!r}')
+        for name in ('time_limit_s', 'prognosis_margin_s', 'temp_margin_degc'):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f'{name} must be finite and >= 0, got {v!r}')
+        if self.time_limit_s <= 0:
+            raise ValueError('time_limit_s must be > 0')
+        if not (0.0 <= self.energy_margin < 1.0):
+            raise ValueError(f'energy_margin must be in [0, 1), got {self.energy_margin!r}')
+        if self.initial_soc is not None and not (0.0 < self.initial_soc <= 1.0):
+            raise ValueError(f'initial_soc must be in (0, 1], got {self.initial_soc!r}')
+        if not (self.time_limit_mission_s > 0):
+            raise ValueError('time_limit_mission_s must be > 0 (inf = none)')
+        if not self.speeds_m_s or any(not (math.isfinite(v) and v > 0)
+                                      for v in self.speeds_m_s):
+            raise ValueError(f'speeds_m_s must be finite speeds > 0, got {self.speeds_m_s!r}')
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The outcome of a re-plan: ``publish`` = a new plan (``plan_id``) replaces the
+    current one; ``result`` the solver's answer either way; ``reason`` why."""
+
+    publish: bool
+    plan_id: int
+    result: Optional[PlanResult]
+    trigger: str
+    reason: str
+    t_s: float
+
+
+def faults_from_candidates(candidates: Sequence) -> Tuple[Tuple[str, float], ...]:
+    """The faults a plan must include from an IDENTIFIED diagnosis's candidates: those
+    with a finite magnitude and the highest weight; of several at that weight (an
+    ambiguity group, e.g. QED's {parasitic_load, parasitic_resistance}) the first by id,
+    since they explain the same observation. Sensor faults are kept out: they do not
+    change what the rover can do."""
+    usable = []
+    for c in candidates:
+        try:
+            mode = parse_fault_id(str(c.fault_id)).mode
+        except ValueError:
+            continue
+        if mode.mode.startswith('sensor_') or not math.isfinite(float(c.magnitude)):
+            continue
+        usable.append((float(c.weight), str(c.fault_id), float(c.magnitude)))
+    if not usable:
+        return ()
+    top = max(w for w, _, _ in usable)
+    group = sorted((fid, mag) for w, fid, mag in usable if w >= top - 1e-9)
+    # one fault per effect: an equal-weight group on the power path is one explanation;
+    # faults of different components (several wheels) are independent and all kept
+    chosen = []
+    seen = set()
+    for fid, mag in group:
+        key = 'power' if fid.startswith(('parasitic_', 'pack_', 'charge_')) else fid
+        if key in seen:
+            continue
+        seen.add(key)
+        chosen.append((fid, mag))
+    return tuple(chosen)
+
+
+class DecisionCore:
+    """See the module docstring."""
+
+    def __init__(self, config: Optional[DmConfig] = None, params=None,
+                 name: str = 'k11_dm') -> None:
+        self.config = config if config is not None else DmConfig()
+        if not isinstance(self.config, DmConfig):
+            raise ValueError('config must be a DmConfig')
+        self.params = params
+        self.name = name
+        self.goals: Tuple[Goal, ...] = ()
+        self.reached: Tuple[int, ...] = ()
+        self.pose = Pose()
+        self.energy_used_j = 0.0
+        self._last_sample_s = math.nan
+        self.book = DiagnosisBook()
+        self.faults: Dict[str, Tuple[Tuple[str, float], ...]] = {}
+        self.plan_id = 0
+        self.current: Optional[Tuple[Tuple[int, ...], Tuple[float, ...]]] = None
+        self.current_result: Optional[PlanResult] = None
+        self.plan_start_s = math.nan
+        self.pending: List[str] = []
+        self.log: List[Decision] = []
+
+    # -- inputs ----------------------------------------------------------------
+    def set_goals(self, goals: Sequence[Tuple[int, float, float, float]]) -> str:
+        """Goals as (id, x_m, y_m, reward); ValueError naming the bad field."""
+        from .problem import check_goals
+        items = check_goals([Goal(int(i), float(x), float(y), float(r))
+                             for i, x, y, r in goals])
+        self.goals = items
+        self.reached = ()
+        self.pending.append('new mission goals')
+        return f'{len(items)} goals'
+
+    def on_diagnosis(self, diagnoser: str, status: int, candidates: Sequence,
+                     stamp_s: float = math.nan) -> str:
+        before = (self.control_law, self.fault_set())
+        update = self.book.update(diagnoser, status, candidates, stamp_s)
+        if not update.accepted:
+            return f'diagnosis from {diagnoser!r} refused: {update.message}'
+        self.faults[diagnoser] = (faults_from_candidates(candidates)
+                                  if int(status) == STATUS_IDENTIFIED else ())
+        after = (self.control_law, self.fault_set())
+        if after != before:
+            what = ', '.join(f'{f} {m:.4g}' for f, m in after[1]) or 'none'
+            self.pending.append(f'diagnosis changed (faults: {what}; law {after[0]})')
+            return f'diagnosis from {diagnoser}: faults {what}, law {after[0]}'
+        return f'diagnosis from {diagnoser}: no change for the plan'
+
+    def fault_set(self) -> Tuple[Tuple[str, float], ...]:
+        """The union over diagnosers (one per fault id: the latest diagnoser's)."""
+        merged: Dict[str, float] = {}
+        for faults in self.faults.values():
+            for fid, mag in faults:
+                merged[fid] = mag
+        return tuple(sorted((f, round(m, 3)) for f, m in merged.items()))
+
+    @property
+    def control_law(self) -> str:
+        return 'friction_robust' if self.book.friction_multipliers() else 'proportional'
+
+    def on_progress(self, plan_id: int, reached_ids: Sequence[int]) -> None:
+        reached = tuple(int(i) for i in reached_ids)
+        if int(plan_id) == self.plan_id and len(reached) > len(self.reached):
+            self.pending.append(f'waypoint {reached[-1]} reached')
+        if int(plan_id) == self.plan_id or len(reached) > len(self.reached):
+            self.reached = reached
+
+    def on_prognosis(self, t_s: float, plan_id: int, eol_times_s: Sequence[float]) -> None:
+        """``eol_times_s``: each constraint's median time of event (s, sensor clock; inf
+        = not within the horizon) of a prognosis made at ``t_s`` for ``plan_id``."""
+        if self.current_result is None or int(plan_id) != self.plan_id or not self.current:
+            return
+        first = min((float(t) for t in eol_times_s), default=math.inf)
+        end = self.plan_start_s + self.current_result.duration_s
+        if math.isfinite(first) and first < end + self.config.prognosis_margin_s:
+            self.pending.append(f'prognosis at {t_s:.0f} s: end of life at {first:.0f} s, '
+                                f'before the plan ends ({end:.0f} s) + margin')
+
+    def on_readings(self, readings: Sequence) -> None:
+        """Integrate the battery power (bus current x bus voltage, the mean of the two
+        strings' cell-voltage sums) over the samples' stamps: the energy drawn so far.
+        A sample with a NaN channel adds nothing (the next one spans the gap)."""
+        for r in readings:
+            t = float(r.stamp_s)
+            v = np.asarray(r.cell_voltage_v, dtype=float)
+            p_w = float(r.bus_current_a) * 0.5 * (float(np.sum(v[:12])) + float(np.sum(v[12:])))
+            if math.isfinite(self._last_sample_s) and t > self._last_sample_s \
+                    and math.isfinite(p_w):
+                self.energy_used_j += p_w * (t - self._last_sample_s)
+            if math.isfinite(t):
+                self._last_sample_s = t
+
+    def on_energy(self, energy_used_j: float) -> None:
+        if math.isfinite(energy_used_j) and energy_used_j >= 0:
+            self.energy_used_j = float(energy_used_j)
+
+    def on_pose(self, x_m: float, y_m: float, heading_rad: float) -> None:
+        if all(math.isfinite(v) for v in (x_m, y_m, heading_rad)):
+            self.pose = Pose(float(x_m), float(y_m), float(heading_rad))
+
+    # -- planning --------------------------------------------------------------
+    def due(self) -> bool:
+        return bool(self.pending) and bool(self.goals)
+
+    def remaining_current(self) -> Optional[Tuple[Tuple[int, ...], Tuple[float, ...]]]:
+        if self.current is None:
+            return None
+        ids, speeds = self.current
+        keep = [k for k, i in enumerate(ids) if i not in set(self.reached)]
+        return tuple(ids[k] for k in keep), tuple(speeds[k] for k in keep)
+
+    def problem(self) -> Optional[Problem]:
+        """The problem from the present state; None when every goal is reached."""
+        cfg = self.config
+        left = tuple(g for g in self.goals if g.id not in set(self.reached))
+        if not left:
+            return None
+        model = RoverCostModel(self.params, self.fault_set(), self.control_law,
+                               cfg.temp_margin_degc, cfg.initial_soc)
+        usable = model.usable_energy_j(cfg.speeds_m_s)
+        budget = Budget(max(usable - self.energy_used_j, 0.0), cfg.energy_margin,
+                        cfg.time_limit_mission_s)
+        return Problem(left, budget, self.pose, tuple(cfg.speeds_m_s), model)
+
+    def replan(self, t_s: float) -> Decision:
+        trigger = '; '.join(dict.fromkeys(self.pending)) or 'requested'
+        self.pending = []
+        cfg = self.config
+        problem = self.problem()
+        if problem is None:
+            d = Decision(False, self.plan_id, None, trigger, 'every goal reached', t_s)
+            self.log.append(d)
+            return d
+        result = plan(problem, cfg.solver, cfg.rule, cfg.time_limit_s, cfg.seed,
+                      cfg.pareto_points)
+        adopt, why = replan_decision(problem, *(self.remaining_current() or (None, None)),
+                                     result, cfg.hysteresis)
+        if adopt:
+            self.plan_id += 1
+            self.current = (result.goal_ids, result.leg_speeds_m_s[:len(result.goal_ids)])
+            self.current_result = result
+            self.plan_start_s = float(t_s)
+        d = Decision(adopt, self.plan_id, result, trigger, f'{why}; {result.reason}', t_s)
+        self.log.append(d)
+        return d
+
+
+__all__ = ['DmConfig', 'Decision', 'DecisionCore', 'faults_from_candidates']

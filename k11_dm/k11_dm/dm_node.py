@@ -1,0 +1,230 @@
+"""k11_dm: the decision maker on the graph (paper 7.3), a thin node over ``DecisionCore``.
+
+It declares its parameters, converts messages and calls the core. A plan is made as
+soon as the mission goals arrive (before the first sync block, so the controller starts
+with it) and re-planned at a sync block boundary when the core says one is due (a
+reached waypoint, a changed diagnosis, a prognosis that the plan violates a
+constraint); a re-plan that the hysteresis rejects is logged and nothing is published.
+The solver runs in the block handler, bounded by ``time_limit_s`` (the first plan also
+calibrates the cost model, about 3 s): deterministic, since the graph waits for the ack.
+
+Inputs: /k11/mission_goals, /k11/diagnosis, /k11/prognosis, /k11/mission_progress,
+/k11/std/odom (the estimated pose), /k11/sensors_batch (the battery energy drawn).
+Outputs: /k11/plan (with plan_id, the predicted objectives, and in ``planner`` the
+solver and the reason), /diagnostics.
+"""
+from __future__ import annotations
+
+import math
+from typing import List, Optional
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+
+from k11_conversions import topics
+from k11_conversions.convert import batch_msg_to_readings, time_to_seconds
+from k11_conversions.node_main import quiet_subscription, run_nodes
+from k11_conversions.params import Param, ParameterError, declare_parameters
+from k11_conversions.plans import msg_to_goals, plan_waypoints_to_msg
+from k11_conversions.sync import SyncParticipant
+from k11_core.lc import PlanWaypoint
+from k11_core.rover import load_rover_parameters
+from k11_dm.core import DecisionCore, DmConfig
+from k11_dm.pareto import RULES
+from k11_dm.planner import SOLVERS, Hysteresis
+from k11_msgs.msg import Diagnosis, MissionProgress, Prognosis, SensorsBatch, WaypointList
+
+PARAMETERS = (
+    Param('sync_participant', '', "Name acknowledged at the sync point (one of the "
+          "simulator's sync_participants); '' = the node's name (k11_dm)"),
+    Param('rover_parameters_file', '', 'YAML of RoverParameters overrides (the cost '
+          'model); empty = the calibrated defaults'),
+    Param('solver', 'exact', 'Solver: exact (proven optimum), pc (Probability Collectives), '
+          'cpsat, dp, exhaustive, routing', choices=SOLVERS),
+    Param('rule', 'max_reward_min_energy', 'How the plan is chosen from the Pareto set',
+          choices=tuple(sorted(RULES))),
+    Param('time_limit_s', 2.0, 'Wall-time bound of one solve, s', (0.01, 600.0)),
+    Param('seed', 0, 'Seed of the stochastic solvers', (0, 2 ** 31 - 1)),
+    Param('speeds_m_s', [0.3, 0.4, 0.5], 'Speed levels a leg may take, m/s'),
+    Param('energy_margin', 0.05, 'Share of the energy budget kept in reserve', (0.0, 0.9)),
+    Param('temp_margin_degc', 5.0, 'The thermal life ends this far below 70 degC, K',
+          (0.0, 50.0)),
+    Param('time_limit_mission_s', 0.0, "Limit on the plan's duration, s; 0 = none",
+          (0.0, 1e7)),
+    Param('initial_soc', 0.0, "Pack SOC at the mission start; 0 = the rover model's "
+          'nominal one', (0.0, 1.0)),
+    Param('prognosis_margin_s', 300.0, "A prognosis whose median end of life comes before "
+          "the plan's end plus this triggers a re-plan, s", (0.0, 1e6)),
+    Param('pareto_points', 4, 'Epsilon-constraint solves tracing the Pareto set', (0, 50)),
+    Param('reward_margin_fraction', 0.02, 'Hysteresis: a new plan must gain this share of '
+          "the current plan's reward", (0.0, 10.0)),
+    Param('energy_margin_fraction', 0.05, 'Hysteresis: or keep the reward and save this '
+          'share of its energy', (0.0, 1.0)),
+    Param('diagnostics_period_s', 1.0, 'Period of /diagnostics (ROS time), s', (0.05, 60.0)),
+)
+
+
+def plan_msg(core: DecisionCore, decision) -> WaypointList:
+    """The plan of ``decision`` as a WaypointList; an empty plan (nothing reachable) is
+    one waypoint where the rover is, reward 0: the controller reaches it and stops."""
+    r = decision.result
+    goals = {g.id: g for g in core.goals}
+    if r.goal_ids:
+        wps = [PlanWaypoint(i, goals[i].x_m, goals[i].y_m, float(v), goals[i].reward)
+               for i, v in zip(r.goal_ids, r.leg_speeds_m_s)]
+    else:
+        wps = [PlanWaypoint(0, core.pose.x_m, core.pose.y_m, min(core.config.speeds_m_s), 0.0)]
+    planner = f'k11_dm/{r.solver}: {decision.trigger}'[:200]
+    return plan_waypoints_to_msg(wps, decision.plan_id, planner, r.reward, r.energy_j,
+                                 r.duration_s, math.nan)
+
+
+class DmNode(Node):
+
+    def __init__(self) -> None:
+        super().__init__('k11_dm')
+        cfg = declare_parameters(self, PARAMETERS)
+        try:
+            rover = load_rover_parameters(cfg['rover_parameters_file'])
+        except ValueError as exc:
+            raise ParameterError(str(exc)) from None
+        try:
+            dcfg = DmConfig(
+                solver=cfg['solver'], rule=cfg['rule'], time_limit_s=cfg['time_limit_s'],
+                seed=cfg['seed'], speeds_m_s=tuple(float(v) for v in cfg['speeds_m_s']),
+                energy_margin=cfg['energy_margin'], temp_margin_degc=cfg['temp_margin_degc'],
+                time_limit_mission_s=cfg['time_limit_mission_s'] or math.inf,
+                initial_soc=cfg['initial_soc'] or None,
+                prognosis_margin_s=cfg['prognosis_margin_s'],
+                pareto_points=cfg['pareto_points'],
+                hysteresis=Hysteresis(reward_margin_fraction=cfg['reward_margin_fraction'],
+                                      energy_margin_fraction=cfg['energy_margin_fraction']))
+        except ValueError as exc:
+            raise ParameterError(str(exc)) from None
+        self.core = DecisionCore(dcfg, None if cfg['rover_parameters_file'] == '' else rover)
+        self.refused = 0
+        self.published = 0
+        self.kept = 0
+        self._pub = self.create_publisher(WaypointList, topics.PLAN, topics.LATCHED_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        quiet = quiet_subscription()
+        self.create_subscription(WaypointList, topics.MISSION_GOALS, self._on_goals,
+                                 topics.LATCHED_READER_QOS, event_callbacks=quiet)
+        self.create_subscription(Diagnosis, topics.DIAGNOSIS, self._on_diagnosis,
+                                 topics.LATCHED_READER_QOS, event_callbacks=quiet)
+        self.create_subscription(Prognosis, topics.PROGNOSIS, self._on_prognosis,
+                                 topics.LATCHED_READER_QOS, event_callbacks=quiet)
+        self.create_subscription(MissionProgress, topics.MISSION_PROGRESS, self._on_progress,
+                                 topics.LATCHED_READER_QOS, event_callbacks=quiet)
+        self.create_subscription(Odometry, topics.STD_ODOM_ESTIMATE, self._on_odom,
+                                 topics.MIRROR_RELIABLE_QOS, event_callbacks=quiet)
+        self.create_subscription(SensorsBatch, topics.SENSORS_BATCH, self._on_batch,
+                                 topics.BATCH_QOS, event_callbacks=quiet)
+        inputs = [topics.MISSION_GOALS, topics.DIAGNOSIS, topics.PROGNOSIS,
+                  topics.MISSION_PROGRESS, topics.STD_ODOM_ESTIMATE, topics.SENSORS_BATCH]
+        self.sync = SyncParticipant(self, cfg['sync_participant'] or self.get_name(), inputs,
+                                    self._on_block, ready=lambda: self.core.plan_id > 0)
+        self.create_timer(cfg['diagnostics_period_s'], self._publish_diagnostics)
+
+    # -- inputs -----------------------------------------------------------------
+    def _on_goals(self, msg: WaypointList) -> None:
+        try:
+            self.get_logger().info(f'mission goals: {self.core.set_goals(msg_to_goals(msg))}')
+        except ValueError as exc:
+            self.refused += 1
+            self.get_logger().error(f'mission goals refused, no plan made: {exc}')
+        else:
+            self._replan(0.0)       # the first plan, before the first sync block
+        self.sync.received(topics.MISSION_GOALS)
+
+    def _on_diagnosis(self, msg: Diagnosis) -> None:
+        line = self.core.on_diagnosis(msg.diagnoser, int(msg.status), list(msg.candidates),
+                                      time_to_seconds(msg.header.stamp))
+        if 'no change' not in line:
+            self.get_logger().info(line)
+        self.sync.received(topics.DIAGNOSIS)
+
+    def _on_prognosis(self, msg: Prognosis) -> None:
+        medians = []
+        for e in msg.events:
+            pct = dict(zip(e.percentiles, e.rul_percentiles_s))
+            rul = pct.get(50.0, e.rul_mean_s)
+            medians.append(time_to_seconds(msg.prediction_time) + rul)
+        self.core.on_prognosis(time_to_seconds(msg.prediction_time), msg.plan_id, medians)
+        self.sync.received(topics.PROGNOSIS)
+
+    def _on_progress(self, msg: MissionProgress) -> None:
+        self.core.on_progress(msg.plan_id, list(msg.reached_ids))
+        self.sync.received(topics.MISSION_PROGRESS)
+
+    def _on_odom(self, msg: Odometry) -> None:
+        q = msg.pose.pose.orientation
+        heading = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        self.core.on_pose(msg.pose.pose.position.x, msg.pose.pose.position.y, heading)
+        self.sync.received(topics.STD_ODOM_ESTIMATE)
+
+    def _on_batch(self, msg: SensorsBatch) -> None:
+        try:
+            readings, _ = batch_msg_to_readings(msg)
+        except ValueError as exc:
+            self.refused += 1
+            self.get_logger().error(f'sensors batch refused: {exc}')
+        else:
+            self.core.on_readings(readings)
+        self.sync.received(topics.SENSORS_BATCH)
+
+    # -- planning -----------------------------------------------------------------
+    def _replan(self, t_s: float) -> None:
+        try:
+            decision = self.core.replan(t_s)
+        except ValueError as exc:    # a problem the core cannot plan: say why, keep going
+            self.refused += 1
+            self.get_logger().error(f're-plan at {t_s:.1f} s failed: {exc}')
+            return
+        r = decision.result
+        if r is None:
+            self.get_logger().info(f're-plan at {t_s:.1f} s: {decision.reason}')
+            return
+        text = (f'plan {decision.plan_id} at {t_s:.1f} s ({decision.trigger}): '
+                f'{list(r.goal_ids)} at {sorted(set(r.leg_speeds_m_s))} m/s, reward '
+                f'{r.reward:g}, energy {r.energy_j / 3600:.1f} Wh, {r.duration_s:.0f} s; '
+                f'{decision.reason}; {r.wall_s:.2f} s')
+        if decision.publish:
+            self.sync.publish(self._pub, plan_msg(self.core, decision), topics.PLAN)
+            self.published += 1
+            self.get_logger().info(text)
+        else:
+            self.kept += 1
+            self.get_logger().info(f'kept plan {self.core.plan_id}: {text}')
+
+    def _on_block(self, index: int, end_s: float) -> bool:
+        if self.core.due():
+            self._replan(end_s)
+        return True
+
+    # -- /diagnostics -----------------------------------------------------------
+    def _publish_diagnostics(self) -> None:
+        level = DiagnosticStatus.OK if self.core.plan_id else DiagnosticStatus.WARN
+        text = (f'plan {self.core.plan_id}' if self.core.plan_id
+                else 'no plan yet (waiting for /k11/mission_goals)')
+        status = DiagnosticStatus(level=level, name='k11_dm', hardware_id='k11', message=text)
+        status.values = [
+            KeyValue(key='plans_published', value=str(self.published)),
+            KeyValue(key='replans_kept_current', value=str(self.kept)),
+            KeyValue(key='refused_messages', value=str(self.refused)),
+            KeyValue(key='faults', value=str(list(self.core.fault_set()))),
+            KeyValue(key='control_law', value=self.core.control_law),
+            KeyValue(key='energy_used_wh', value=f'{self.core.energy_used_j / 3600:.2f}')]
+        out = DiagnosticArray(status=[status])
+        out.header.stamp = self.get_clock().now().to_msg()
+        self._pub_diag.publish(out)
+
+
+def main(args: Optional[List[str]] = None) -> None:
+    run_nodes([DmNode], 'k11_dm', args)
+
+
+if __name__ == '__main__':
+    main()
+

@@ -1,0 +1,177 @@
+"""The entry point a thin node calls: ``plan(problem, solver=...) -> PlanResult``, and
+the re-planning hysteresis (``replan_decision``).
+
+Solvers: 'exact' (subset DP, with CP-SAT on the time left when the DP does not finish:
+the default), 'dp' (the DP alone), 'cpsat', 'pc' (Probability Collectives),
+'exhaustive' (n <= 9), 'routing' (OR-Tools routing, one speed level per run). The
+Pareto set: the plans of an epsilon-constraint sweep of the energy limit (same
+solver) plus the solver's own candidates, filtered on (reward, energy, health margin,
+duration); the chosen plan is the ``rule``'s pick among them (default: most reward,
+then least energy).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Optional, Sequence, Tuple
+
+from .pareto import DEFAULT_RULE, RULES, choose, epsilon_sweep, pareto_set
+from .problem import Instance, PlanEval, Problem
+
+SOLVERS = ('exact', 'dp', 'cpsat', 'pc', 'exhaustive', 'routing')
+
+
+@dataclass(frozen=True)
+class PlanSummary:
+    goal_ids: Tuple[int, ...]
+    leg_speeds_m_s: Tuple[float, ...]
+    reward: float
+    energy_j: float
+    duration_s: float
+    health_margin: float
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """The chosen plan: goal ids in visiting order, one speed per leg (plus the leg to
+    a fixed end), predicted objectives, whether the model predicts it feasible and
+    why, and the Pareto set it was chosen from."""
+
+    goal_ids: Tuple[int, ...]
+    leg_speeds_m_s: Tuple[float, ...]
+    reward: float
+    energy_j: float
+    duration_s: float
+    health_margin: float
+    feasible: bool
+    reason: str
+    solver: str
+    proven_optimal: bool
+    rule: str
+    wall_s: float
+    pareto: Tuple[PlanSummary, ...]
+    evaluation: PlanEval
+
+
+def _summary(problem: Problem, ev: PlanEval) -> PlanSummary:
+    ids = tuple(problem.ids[i] for i in ev.order)
+    speeds = tuple(problem.speeds_m_s[s] for s in ev.speed_idx)
+    return PlanSummary(ids, speeds, ev.reward, ev.energy_j, ev.duration_s, ev.health_margin)
+
+
+def _solve(inst: Instance, solver: str, time_limit_s: float, seed: int, collect: bool):
+    """(best PlanEval, proven, candidates)."""
+    if solver in ('exact', 'dp'):
+        from .exact import solve_exact
+        t0 = time.perf_counter()
+        r = solve_exact(inst, time_limit_s=time_limit_s, collect=collect)
+        if r.proven or solver == 'dp':
+            return r.best, r.proven, r.candidates
+        from .cpsat import solve_cpsat
+        left = max(0.5, time_limit_s - (time.perf_counter() - t0))
+        c = solve_cpsat(inst, time_limit_s=left, seed=seed)
+        better = c.best.feasible and (c.best.reward, -c.best.energy_j) > (r.best.reward,
+                                                                          -r.best.energy_j)
+        return (c.best if better else r.best), c.proven, r.candidates
+    if solver == 'cpsat':
+        from .cpsat import solve_cpsat
+        c = solve_cpsat(inst, time_limit_s=time_limit_s, seed=seed)
+        return c.best, c.proven, ()
+    if solver == 'pc':
+        from .pc import solve_pc
+        return solve_pc(inst, seed=seed, time_limit_s=time_limit_s).best, False, ()
+    if solver == 'exhaustive':
+        from .exhaustive import solve_exhaustive
+        r = solve_exhaustive(inst, keep_all=collect)
+        return r.best, True, r.plans
+    if solver == 'routing':
+        from .cpsat import solve_routing
+        return solve_routing(inst, time_limit_s=time_limit_s).best, False, ()
+    raise ValueError(f'solver: expected one of {SOLVERS}, got {solver!r}')
+
+
+def plan(problem: Problem, solver: str = 'exact', rule: str = DEFAULT_RULE,
+         time_limit_s: float = 2.0, seed: int = 0, pareto_points: int = 6) -> PlanResult:
+    """Plan ``problem``; see the module text. ``pareto_points``: epsilon-sweep solves
+    (0: the Pareto set holds the solver's plans only)."""
+    if solver not in SOLVERS:
+        raise ValueError(f'solver: expected one of {SOLVERS}, got {solver!r}')
+    if rule not in RULES:
+        raise ValueError(f'rule: expected one of {sorted(RULES)}, got {rule!r}')
+    if not (isinstance(time_limit_s, (int, float)) and math.isfinite(time_limit_s)
+            and time_limit_s > 0):
+        raise ValueError(f'time_limit_s: must be finite and > 0, got {time_limit_s!r}')
+    t0 = time.perf_counter()
+    inst = problem.instance()
+    best, proven, cands = _solve(inst, solver, time_limit_s, seed, collect=pareto_points > 0)
+    plans = [best] + list(cands)
+    if pareto_points > 1 and best.feasible and best.order:
+        def one(sub):
+            return _solve(sub, solver, time_limit_s, seed, collect=False)[0]
+        plans += epsilon_sweep(inst, one, pareto_points)[1:]
+    front = pareto_set(plans)
+    if front:
+        chosen = best if rule == DEFAULT_RULE else choose(list(front) + [best], rule)
+    else:
+        chosen = best
+    if chosen.feasible and not chosen.order:
+        reason = 'no goal reachable within the limits: stop safely where the rover is'
+    elif chosen.feasible:
+        reason = (f"{solver}: {'proven optimal' if proven else 'best found'}; rule {rule}")
+    else:
+        reason = f'no feasible plan: {chosen.reason}; stop safely'
+    ids = tuple(problem.ids[i] for i in chosen.order)
+    speeds = tuple(problem.speeds_m_s[s] for s in chosen.speed_idx)
+    return PlanResult(ids, speeds, chosen.reward, chosen.energy_j, chosen.duration_s,
+                      chosen.health_margin, chosen.feasible, reason, solver, proven, rule,
+                      time.perf_counter() - t0, tuple(_summary(problem, p) for p in front),
+                      chosen)
+
+
+# ------------------------------------------------------------------- hysteresis
+@dataclass(frozen=True)
+class Hysteresis:
+    """A new plan replaces the current one only when the current one became
+    infeasible, or the new one gains more than reward_margin_fraction x current reward
+    + reward_margin, or keeps the reward and saves more than energy_margin_fraction of
+    the current plan's energy."""
+
+    reward_margin: float = 0.0
+    reward_margin_fraction: float = 0.02
+    energy_margin_fraction: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in ('reward_margin', 'reward_margin_fraction', 'energy_margin_fraction'):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ValueError(f'{name}: must be finite and >= 0, got {v!r}')
+
+
+def replan_decision(problem: Problem, current_ids: Optional[Sequence[int]],
+                    current_speeds_m_s: Optional[Sequence[float]], new: PlanResult,
+                    hysteresis: Hysteresis = Hysteresis()) -> Tuple[bool, str]:
+    """(adopt the new plan?, reason). ``current_ids`` / ``current_speeds_m_s``: what is
+    left of the plan being executed (None: no plan), evaluated on ``problem`` (the
+    rover's present state, faults and budget)."""
+    if current_ids is None:
+        return True, 'no current plan'
+    try:
+        cur = problem.evaluate_ids(list(current_ids), list(current_speeds_m_s or ()))
+    except ValueError as exc:
+        return True, f'current plan cannot be evaluated ({exc})'
+    if not cur.feasible:
+        return True, f'current plan infeasible: {cur.reason}'
+    if not new.feasible:
+        return False, 'new plan infeasible; keep the current one'
+    need = cur.reward * (1 + hysteresis.reward_margin_fraction) + hysteresis.reward_margin
+    if new.reward > need + 1e-9:
+        return True, f'reward {new.reward:g} > {cur.reward:g} + margin'
+    if new.reward >= cur.reward - 1e-9 and \
+            new.energy_j < cur.energy_j * (1 - hysteresis.energy_margin_fraction):
+        return True, (f'same reward, energy {new.energy_j:.0f} J < {cur.energy_j:.0f} J '
+                      f'- {100 * hysteresis.energy_margin_fraction:g} %')
+    return False, 'current plan feasible and within the hysteresis margins'
+
+
+__all__ = ['plan', 'PlanResult', 'PlanSummary', 'Hysteresis', 'replan_decision', 'SOLVERS']

@@ -1,0 +1,127 @@
+"""DecisionCore (the node's ROS-free object): the plan at start, the re-planning triggers
+and their hysteresis, the paper's decisions on the reference mission, bad input."""
+import math
+
+import pytest
+
+from k11_core.lc.diagnosis import Candidate
+from k11_core.mission import load_reference_mission
+from k11_dm.core import DecisionCore, DmConfig, faults_from_candidates
+
+IDENTIFIED, ISOLATED = 3, 2
+GOALS = [(w.id, w.x_m, w.y_m, w.reward) for w in load_reference_mission().waypoints]
+
+
+@pytest.fixture()
+def core():
+    c = DecisionCore()
+    c.set_goals(GOALS)
+    return c
+
+
+def test_the_first_plan_visits_every_goal(core):
+    assert core.due()
+    d = core.replan(0.0)
+    assert d.publish and d.plan_id == 1 and d.trigger == 'new mission goals'
+    assert sorted(d.result.goal_ids) == sorted(g[0] for g in GOALS)
+    assert d.result.feasible and d.result.proven_optimal
+    assert not core.due()
+
+
+def test_parasitic_load_drops_waypoints_9_and_4(core):
+    """Fig. 11: the plan becomes {1, 6, 3, 5, 2, 8, 10, 7}."""
+    core.replan(0.0)
+    line = core.on_diagnosis('qed', IDENTIFIED, [Candidate('parasitic_load', 0.1, 0.5, 0.003),
+                                                 Candidate('parasitic_resistance', 450.0, 0.5,
+                                                           9.0)], 50.9)
+    assert 'parasitic_load 0.1' in line and core.due()
+    core.on_pose(20.0, 9.0, 0.42)
+    core.on_energy(4000.0)
+    d = core.replan(52.0)
+    assert d.publish and d.plan_id == 2 and 'diagnosis changed' in d.trigger
+    assert d.result.goal_ids == (1, 6, 3, 5, 2, 8, 10, 7)
+    assert 'current plan infeasible' in d.reason
+    # the same diagnosis again does not trigger anything
+    core.on_diagnosis('qed', IDENTIFIED, [Candidate('parasitic_load', 0.1, 0.5, 0.003),
+                                          Candidate('parasitic_resistance', 450.0, 0.5, 9.0)],
+                      53.0)
+    assert not core.due()
+
+
+def test_a_sensor_fault_does_not_replan(core):
+    """Fig. 11: the voltage-sensor bias changes nothing the rover can do."""
+    core.replan(0.0)
+    core.on_diagnosis('qed', IDENTIFIED, [Candidate('sensor_bias:cell_voltage_01', 0.5, 0.5,
+                                                    0.001),
+                                          Candidate('sensor_scale:cell_voltage_01', 1.13, 0.5,
+                                                    0.001)], 50.7)
+    assert not core.due() and core.fault_set() == ()
+
+
+def test_friction_switches_the_law_and_replans(core):
+    core.replan(0.0)
+    core.on_diagnosis('qed', IDENTIFIED, [Candidate('motor_friction:BL', 10.0, 1.0, 0.3)], 51.2)
+    assert core.control_law == 'friction_robust' and core.due()
+    d = core.replan(52.0)
+    assert d.publish and d.result.feasible
+    assert len(d.result.goal_ids) < len(GOALS)
+    assert set(d.result.leg_speeds_m_s) == {0.3}     # the paper: 0.3 m/s, time not limited
+
+
+def test_a_reached_waypoint_replans_and_the_hysteresis_keeps_the_plan(core):
+    d1 = core.replan(0.0)
+    first = d1.result.goal_ids[0]
+    core.on_progress(1, [first])
+    assert core.due()
+    core.on_pose(next(g[1] for g in GOALS if g[0] == first),
+                 next(g[2] for g in GOALS if g[0] == first), 0.0)
+    d2 = core.replan(1000.0)
+    assert not d2.publish and d2.plan_id == 1            # nothing better: keep it
+    assert 'within the hysteresis' in d2.reason
+    core.on_progress(7, [first])                         # another plan's progress: ignored
+    assert not core.due()
+
+
+def test_a_prognosis_of_eol_before_the_plan_ends_replans(core):
+    core.replan(0.0)
+    core.on_prognosis(300.0, 1, [math.inf, 5000.0])
+    assert core.due() and 'prognosis at 300 s' in core.pending[0]
+    core.pending.clear()
+    core.on_prognosis(300.0, 99, [10.0])                 # not the plan being executed
+    assert not core.due()
+
+
+def test_nothing_reachable_gives_an_empty_plan_with_the_reason(core):
+    core.replan(0.0)
+    core.on_energy(10e6)                                 # the budget is gone
+    core.pending.append('test')
+    d = core.replan(10.0)
+    assert d.publish and d.result.goal_ids == ()
+    assert 'stop safely' in d.result.reason
+
+
+def test_bad_goals_and_settings_are_refused():
+    c = DecisionCore()
+    with pytest.raises(ValueError, match='duplicate goal id'):
+        c.set_goals([(1, 0.0, 0.0, 1.0), (1, 5.0, 0.0, 1.0)])
+    with pytest.raises(ValueError, match='x_m'):
+        c.set_goals([(1, math.nan, 0.0, 1.0)])
+    with pytest.raises(ValueError, match='empty'):
+        c.set_goals([])
+    assert not c.due()
+    with pytest.raises(ValueError, match='solver'):
+        DmConfig(solver='magic')
+    with pytest.raises(ValueError, match='energy_margin'):
+        DmConfig(energy_margin=1.0)
+    assert 'refused' in c.on_diagnosis('qed', IDENTIFIED, [Candidate('no_such_fault', 1.0)])
+
+
+def test_faults_from_an_ambiguity_group_take_one_explanation():
+    group = [Candidate('parasitic_resistance', 450.0, 0.5, 9.0),
+             Candidate('parasitic_load', 0.1, 0.5, 0.003)]
+    assert faults_from_candidates(group) == (('parasitic_load', 0.1),)
+    two = [Candidate('motor_friction:BL', 10.0, 0.5, 0.3),
+           Candidate('motor_friction:FR', 3.0, 0.5, 0.1)]
+    assert faults_from_candidates(two) == (('motor_friction:BL', 10.0),
+                                           ('motor_friction:FR', 3.0))
+    assert faults_from_candidates([Candidate('motor_friction:BL', math.nan, 1.0)]) == ()
