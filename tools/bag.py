@@ -4,6 +4,8 @@
     tools/bag.py info BAG [BAG ...]      topics, types, counts, QoS, duration, size
     tools/bag.py repair BAG [-o OUT]     rewrite what a killed recording left into a closed bag
     tools/bag.py check BAG               read every message back, decoding it (exit 1 on a problem)
+    tools/bag.py can2bag LOG OUT         a field run's CAN log (candump -L .log, .asc) as a bag of
+                                         the bridge's topics, through the bridge's own decoder
 
 Exit codes: 0 fine, 1 a bag problem (the message names the file and what), 2 usage.
 ``./k11 bag ...`` runs this; ``./k11 replay BAG ...`` plays a bag into the graph
@@ -97,6 +99,30 @@ def _check(args: argparse.Namespace) -> int:
     return 0
 
 
+def _can2bag(args: argparse.Namespace) -> int:
+    from k11_core import bags
+    try:
+        from k11_hw import canlog
+    except ImportError:   # not built yet: the source tree's package
+        sys.path.append(os.path.join(ROOT, 'k11_hw'))
+        from k11_hw import canlog
+    custom = {}
+    for item in args.custom_data:
+        key, sep, value = item.partition('=')
+        if not sep or not key:
+            print(f'bag: --custom-data {item!r}: expected KEY=VALUE', file=sys.stderr)
+            return 2
+        custom[key] = value
+    try:
+        report = canlog.can_log_to_bag(args.log, args.output, args.sample_rate,
+                                       storage=args.storage, custom_data=custom)
+    except (bags.BagError, ValueError) as exc:
+        print(f'bag: {exc}', file=sys.stderr)
+        return 1
+    print(canlog.summary(report))
+    return 0
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog='bag', description=__doc__.split('\n')[0])
     sub = parser.add_subparsers(dest='cmd', required=True)
@@ -110,6 +136,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     p = sub.add_parser('check', help='read and decode every message')
     p.add_argument('bag')
     p.set_defaults(run=_check)
+    p = sub.add_parser('can2bag', help="a CAN log (candump -L .log, .asc) as a bag of the "
+                       "bridge's topics (/k11/sensors, /k11/wheel_cmd)")
+    p.add_argument('log', help='candump -L .log, Vector .asc (or .blf) file')
+    p.add_argument('output', help='new bag folder')
+    p.add_argument('--sample-rate', type=float, default=20.0,
+                   help="/k11/sensors rate, Hz (the bridge's sample_rate_hz; default 20)")
+    p.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
+    p.add_argument('--custom-data', action='append', default=[], metavar='KEY=VALUE',
+                   help='kept in the metadata (repeatable), e.g. rover=k11 site=ames')
+    p.set_defaults(run=_can2bag)
     args = parser.parse_args(argv)
     return args.run(args)
 

@@ -10,6 +10,12 @@ per scenario (timing_<scenario>.png), and the run folders (runs/<scenario>/).
 
     ./k11 dx-score --oracle --set paper
     ./k11 dx-score --dx k11_dx qed_node --dx "python3 my_dx.py" --set broad --jobs 2
+    ./k11 dx-score --bags bags --dx k11_dx qed_node        # recorded runs, replayed in lockstep
+
+With --bags DIR every bag folder of DIR is replayed in lockstep (bag_replay) into the
+diagnosers instead of running the simulator, and scored against the ground truth the
+bag carries (the faults of /k11/ground_truth active_faults): the same metrics, contract
+checks and report (k11_dx/docs/SCORECARD.md, "On bags").
 
 Exit codes: 0 scored (problems of a diagnoser are lines of the scorecard, not an
 exit code); 1 a run could not be scored at all (see the problems); 2 bad options
@@ -41,6 +47,9 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
                                            'oracle_node), DELAY_S after onset (default 0)')
     p.add_argument('--set', default='paper', help='paper | broad | double_fault | a set FILE '
                                                   '(default: paper)')
+    p.add_argument('--bags', default=None, metavar='DIR',
+                   help='score on the bags in DIR (each replayed in lockstep, truth from its '
+                        '/k11/ground_truth) instead of a scenario set')
     p.add_argument('--out', default=None, help='output folder (default runs/dx-score_<set>_'
                                                '<time>); an existing one is refused unless '
                                                '--force')
@@ -49,7 +58,8 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     p.add_argument('--max-sim-time', type=float, default=None,
                    help="cap every scenario's simulated time, s (default: the set's)")
     p.add_argument('--only', action='append', default=[], metavar='SCENARIO',
-                   help='score only this scenario of the set (repeatable)')
+                   help='score only this scenario of the set (with --bags: this bag folder '
+                        'name; repeatable)')
     p.add_argument('--domain-id', type=int, default=None,
                    help='first ROS domain id (scenario k uses the next free ones; default '
                         'derived from the process id)')
@@ -71,19 +81,42 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                                                           and args.oracle >= 0.0)):
         print('dx_score: --jobs must be >= 1 and --oracle DELAY_S >= 0', file=sys.stderr)
         return 2
-    try:
-        sset = scenario_sets.load_set(args.set)
-    except ValueError as exc:
-        print(f'dx_score: {exc}', file=sys.stderr)
-        return 2
-    chosen = [s for s in sset.scenarios if not args.only or s.name in args.only]
-    missing = sorted(set(args.only) - {s.name for s in sset.scenarios})
-    if missing or not chosen:
-        print(f"dx_score: no scenario {missing} in set '{sset.name}' (it has "
-              f"{[s.name for s in sset.scenarios]})", file=sys.stderr)
-        return 2
+    if args.bags is not None:
+        from k11_dx.scorecard import bags as bag_score
+        try:
+            found = bag_score.find_bags(args.bags)
+            pool_of = [bag_score.truth_from_bag(b) for b in found
+                       if not args.only or b.name in args.only]
+        except ValueError as exc:   # BagError is a ValueError: names the file
+            print(f'dx_score: {exc}', file=sys.stderr)
+            return 2
+        set_name = f'bags_{os.path.basename(os.path.abspath(args.bags))}'
+        set_description = (f'The recorded runs in {args.bags}, each replayed in lockstep into '
+                           "the diagnosers; truth from the bags' /k11/ground_truth.")
+        chosen = pool_of
+        if args.max_sim_time is not None:   # replay only the first max_sim_time s of each
+            for sc in chosen:
+                sc.duration_s = min(sc.duration_s, sc.start_s + args.max_sim_time)
+        missing = sorted(set(args.only) - {s.name for s in chosen})
+        if missing or not chosen:
+            print(f'dx_score: no bag {missing} in {args.bags} (it has '
+                  f'{[b.name for b in found]})', file=sys.stderr)
+            return 2
+    else:
+        try:
+            sset = scenario_sets.load_set(args.set)
+        except ValueError as exc:
+            print(f'dx_score: {exc}', file=sys.stderr)
+            return 2
+        set_name, set_description = sset.name, sset.description
+        chosen = [s for s in sset.scenarios if not args.only or s.name in args.only]
+        missing = sorted(set(args.only) - {s.name for s in sset.scenarios})
+        if missing or not chosen:
+            print(f"dx_score: no scenario {missing} in set '{sset.name}' (it has "
+                  f"{[s.name for s in sset.scenarios]})", file=sys.stderr)
+            return 2
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
-    out = os.path.abspath(args.out or os.path.join(ROOT, 'runs', f'dx-score_{sset.name}_{stamp}'))
+    out = os.path.abspath(args.out or os.path.join(ROOT, 'runs', f'dx-score_{set_name}_{stamp}'))
     if os.path.exists(out) and not args.force:
         print(f'dx_score: {out} exists: choose another --out, or --force', file=sys.stderr)
         return 2
@@ -93,12 +126,20 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     commands = [' '.join(d) if not isinstance(d, str) else d for d in diagnosers]
     commands += (['k11_dx oracle_node'] if args.oracle is not None else [])
     base_domain = args.domain_id if args.domain_id is not None else 1 + os.getpid() % 60
-    print(f"dx-score: set '{sset.name}' ({len(chosen)} scenario(s)), diagnosers "
+    print(f"dx-score: set '{set_name}' ({len(chosen)} scenario(s)), diagnosers "
           f"{', '.join(f'{lb} = {c}' for lb, c in zip(labels, commands))}; out {out}",
           flush=True)
 
     def one(k_sc):
         k, sc = k_sc
+        if args.bags is not None:
+            res = bag_score.replay_bag(sc, diagnosers, args.oracle,
+                                       os.path.join(out, 'runs', sc.name),
+                                       (base_domain + 4 * k) % 96 + 1, args.wall_timeout,
+                                       args.max_sim_time)
+            print(f'  {sc.name}: replay exit {res.exit_code}, {len(res.records)} diagnoses, '
+                  f'{res.wall_s:.0f} s wall', flush=True)
+            return sc, res
         path = scenario_sets.write_scenario(sc, os.path.join(out, 'scenarios'))
         # Domains spaced so a retry on a busy one never meets another job's.
         res = runner.run_scenario(sc.name, path, os.path.join(out, 'runs', sc.name),
@@ -115,7 +156,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     costs = {lb: report.ProcessCost(lb, c) for lb, c in zip(labels, commands)}
     for sc, res in results:
         by_name = records.by_diagnoser(res.records)
-        end_s = res.sim_time_s if res.sim_time_s is not None else sc.duration_s
+        if args.bags is not None:   # the bag's own end (its times need not start at 0)
+            end_s = sc.duration_s
+        else:
+            end_s = res.sim_time_s if res.sim_time_s is not None else sc.duration_s
         expected = ['oracle'] if args.oracle is not None else []
         ms = metrics.score_all(by_name, sc.name, sc.faults, expected)
         contract = {name: validator.validate(recs, sc.sensor_rate_hz, end_s)
@@ -151,7 +195,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             pngs[sc.name] = png
         except Exception as exc:  # noqa: BLE001 - a plot never costs the scorecard
             problems.append(f'timing diagram not drawn: {exc}')
-    text = report.markdown(sset.name, sset.description, scores, list(costs.values()), pngs)
+    text = report.markdown(set_name, set_description, scores, list(costs.values()), pngs)
     with open(os.path.join(out, 'scorecard.md'), 'w', encoding='utf-8') as handle:
         handle.write(text)
     with open(os.path.join(out, 'scorecard.csv'), 'w', encoding='utf-8') as handle:
