@@ -135,6 +135,9 @@ class PrognoserCore:
         self.samples = 0
         self.estimator.set_controller(self.controller)
         self.last_job: Optional[PredictionJob] = None
+        self.fallback_reason = ''
+        """Why the latest prediction drove the held command instead of the plan ('' =
+        it did not)."""
 
     # -- inputs ----------------------------------------------------------------
     def update(self, reading: SensorReading, command_rad_s) -> None:
@@ -213,11 +216,14 @@ class PrognoserCore:
             future = future_use_from_estimate(self.params, est, rest[0], rest[1])
             plan_id = self.plan.plan_id
             speed = float(np.mean(rest[1])) if rest[1].size else 0.0
-        except ValueError:
+        except ValueError as exc:
+            self.fallback_reason = f'prediction at {t_s:.1f} s with the held command: {exc}'
             future = future_use_from_estimate(self.params, est, None,
                                               held_command_rad_s=self.held_command)
             plan_id = 0
             speed = float(np.mean(self.held_command)) * self.params.wheel_radius_m
+        else:
+            self.fallback_reason = ''
         job = PredictionJob(float(t_s), reason, est, future, plan_id, speed)
         self.last_job = job
         return job

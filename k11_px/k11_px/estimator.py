@@ -168,7 +168,17 @@ class EstimatorConfig:
     friction_max_speed_std_rad_s: float = 0.05
     """... and with the wheel speed's std within the step below this (steady)."""
     friction_max_accel_rad_s2: float = 0.1
-    """... and |d omega / dt| over the step below this."""
+    """... and |d omega / dt| over the step below this ..."""
+    friction_max_turn_command_rad_s: float = 0.2
+    """... and only while the rover drives straight: left and right commands within this
+    of each other over the step and ``friction_turn_settle_s`` before. On an arc the inner
+    wheels are dragged and their controllers draw only the quiescent current, so the
+    torque balance fails (graph run 2026-12-18: BL's factor went to 0 after the first
+    waypoint's turn, and predictions fell back to the held command)."""
+    friction_turn_settle_s: float = 2.0
+    friction_min_factor: float = 0.1
+    """Floor of the estimated friction factor (a healthy axle is 1; 0 would be an axle
+    with no friction at all)."""
     # --- divergence
     nis_window: int = 10
     """Steps of normalised innovation squared summed for the divergence test."""
@@ -405,6 +415,7 @@ class Estimator:
         self._use_ibus = True
         self._use_gyro = True
         self._started = False
+        self._straight_from = -math.inf     # friction updates wait until then (a turn)
         self._t = math.nan
         self._t_step = math.nan
         self._t_data = -math.inf
@@ -524,6 +535,7 @@ class Estimator:
         self._acc_niw, self._acc_ibw_max = [0] * NW, [0.0] * NW
         self._acc_w, self._acc_w2, self._acc_nw = [0.0] * NW, [0.0] * NW, [0] * NW
         self._acc_w0, self._acc_w1 = [nan] * NW, [nan] * NW
+        self._acc_turn = 0.0
 
     def update(self, reading: SensorReading, command_rad_s, t_s: float) -> None:
         """Take one sensor sample (20 Hz); the filters step every ``filter_period_s``.
@@ -546,6 +558,9 @@ class Estimator:
         self._t = t
         if self._t_step != self._t_step:
             self._t_step = t
+        turn = abs(0.5 * (cmd[0] + cmd[2]) - 0.5 * (cmd[1] + cmd[3]))
+        if turn == turn and turn > self._acc_turn:
+            self._acc_turn = turn
         v = reading.cell_voltage_v
         ok = (v == v) & self._use_v          # v == v: not NaN (cheaper than isfinite)
         n_ok = int(np.count_nonzero(ok))
@@ -887,10 +902,14 @@ class Estimator:
         r, mus = p.wheel_radius_m, p.slip_friction_n_s_m
         ilim = 0.95 * p.controller_supply_current_limit_a
         Q = np.array([[cfg.friction_q_std ** 2 * dt]])
+        if self._acc_turn > cfg.friction_max_turn_command_rad_s:
+            self._straight_from = t + cfg.friction_turn_settle_s
+        straight = t >= self._straight_from
         zs, resets = [], []
         for wi, b in enumerate(self._fric):
             w = float(wm[wi])
-            steady = (have_w[wi] and self._acc_niw[wi] > 0 and math.isfinite(v_body)
+            steady = (straight and have_w[wi] and self._acc_niw[wi] > 0
+                      and math.isfinite(v_body)
                       and abs(w) >= cfg.friction_min_speed_rad_s
                       and wstd[wi] <= cfg.friction_max_speed_std_rad_s
                       and abs(accel[wi]) <= cfg.friction_max_accel_rad_s2
@@ -920,8 +939,8 @@ class Estimator:
                   lambda sg, rows=slice(None): self._friction_torque_bank(sg[..., 0],
                                                                           speed[rows, None]))
         for b in self._fric:
-            if b.ukf.x[0] < 0.0:     # a factor below 0 is not physical; m >= 0
-                b.ukf.x[0] = 0.0
+            if b.ukf.x[0] < cfg.friction_min_factor:     # see friction_min_factor
+                b.ukf.x[0] = cfg.friction_min_factor
 
     def _friction_torque_bank(self, m: np.ndarray, speed: np.ndarray) -> np.ndarray:
         """``AxleFriction.torque_nm(speed, m)`` elementwise (kernels.axle_friction_terms)."""

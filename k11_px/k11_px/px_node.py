@@ -250,6 +250,8 @@ class PxNode(Node):
         if reason is None or self.core.samples == 0:
             return
         job = self.core.snapshot(t_s, reason)
+        if self.core.fallback_reason and self.core.plan is not None:
+            self.get_logger().warning(self.core.fallback_reason)
         self.core.scheduler.started(t_s, reason)
 
         def work():
