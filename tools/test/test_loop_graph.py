@@ -1,0 +1,42 @@
+"""The PDM loop through the graph (paper 8): the simulator and controller, QED, the
+prognoser and the decision maker as separate processes on a shortened parasitic-load
+run. The diagnosis reaches the decision maker and the prognoser, the new plan reaches
+the controller and the prognoser, and the rover reaches the new plan's first waypoint."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.graph
+RUNNER = os.path.join(os.path.dirname(__file__), '..', 'run_mission.py')
+
+
+def _lines(path):
+    return [json.loads(line) for line in path.read_text().splitlines()]
+
+
+def test_detection_replan_and_waypoints_through_every_node(tmp_path, ros_domain_id):
+    out = tmp_path / 'run'
+    result = subprocess.run(
+        [sys.executable, RUNNER, '--scenario', 'parasitic_load', '--max-sim-time', '2100',
+         '--dx', 'k11_dx', 'qed_node', '--px', 'k11_px', 'px_node', '--dm', 'k11_dm', 'dm_node',
+         '--out', str(out), '--domain-id', str(ros_domain_id), '--wall-timeout', '500'],
+        capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    diagnoses = _lines(out / 'diagnoses.jsonl')
+    identified = [d for d in diagnoses if d['status'] == 3]
+    assert identified and 50.0 < identified[0]['stamp_s'] < 52.0
+    assert 'parasitic_load' in {c['fault_id'] for c in identified[0]['candidates']}
+    plans = _lines(out / 'plans.jsonl')
+    assert [p['plan_id'] for p in plans] == [1, 2]
+    assert plans[1]['ids'] == [1, 6, 3, 5, 2, 8, 10, 7]       # the paper's Fig. 11 plan
+    prognoses = _lines(out / 'prognoses.jsonl')
+    after = [p for p in prognoses if p['prediction_time_s'] > plans[1]['received_at_s']]
+    assert after and all(p['plan_id'] == 2 for p in after), [p['plan_id'] for p in prognoses]
+    log = (out / 'logs' / 'sim_lc.log').read_text()
+    assert 'plan 2' in log
+    summary = (out / 'summary.txt').read_text()
+    assert 'reached:      [1]' in summary, summary
+    assert 'plan:         [1, 6, 3, 5, 2, 8, 10, 7]' in summary
