@@ -70,6 +70,9 @@ class DmConfig:
     plus this triggers a re-plan."""
     pareto_points: int = 4
     """epsilon-constraint solves that trace the Pareto set (0: the solver's plans only)."""
+    fault_change_fraction: float = 0.1
+    """A diagnosed magnitude that moves by less than this share (a diagnoser refining its
+    estimate) does not trigger a re-plan; a new or dropped fault, or a new law, does."""
     hysteresis: Hysteresis = field(default_factory=Hysteresis)
 
     def __post_init__(self) -> None:
@@ -183,11 +186,23 @@ class DecisionCore:
         self.faults[diagnoser] = (faults_from_candidates(candidates)
                                   if int(status) == STATUS_IDENTIFIED else ())
         after = (self.control_law, self.fault_set())
-        if after != before:
+        if after != before and not self._refinement(before, after):
             what = ', '.join(f'{f} {m:.4g}' for f, m in after[1]) or 'none'
             self.pending.append(f'diagnosis changed (faults: {what}; law {after[0]})')
             return f'diagnosis from {diagnoser}: faults {what}, law {after[0]}'
+        if after != before:
+            return f'diagnosis from {diagnoser}: magnitudes refined, no re-plan'
         return f'diagnosis from {diagnoser}: no change for the plan'
+
+    def _refinement(self, before, after) -> bool:
+        """Same law and fault ids, every magnitude within ``fault_change_fraction``."""
+        if before[0] != after[0]:
+            return False
+        old, new = dict(before[1]), dict(after[1])
+        if set(old) != set(new):
+            return False
+        tol = self.config.fault_change_fraction
+        return all(abs(new[f] - old[f]) <= tol * max(abs(old[f]), 1e-12) for f in old)
 
     def fault_set(self) -> Tuple[Tuple[str, float], ...]:
         """The union over diagnosers (one per fault id: the latest diagnoser's)."""

@@ -125,3 +125,14 @@ def test_faults_from_an_ambiguity_group_take_one_explanation():
     assert faults_from_candidates(two) == (('motor_friction:BL', 10.0),
                                            ('motor_friction:FR', 3.0))
     assert faults_from_candidates([Candidate('motor_friction:BL', math.nan, 1.0)]) == ()
+
+
+def test_a_refined_magnitude_does_not_replan(core):
+    core.replan(0.0)
+    core.on_diagnosis('qed', IDENTIFIED, [Candidate('parasitic_load', 0.096, 1.0, 0.003)], 50.9)
+    core.replan(52.0)
+    line = core.on_diagnosis('qed', IDENTIFIED, [Candidate('parasitic_load', 0.104, 1.0, 0.002)],
+                             53.0)
+    assert 'refined' in line and not core.due()
+    core.on_diagnosis('qed', IDENTIFIED, [Candidate('parasitic_load', 0.2, 1.0, 0.002)], 60.0)
+    assert core.due()                                    # doubled: a real change
