@@ -95,7 +95,7 @@ def main(argv=None) -> int:
                        f'{wall:.2f} |')
         _plot(os.path.join(a.out, f'pareto_{name}.png'), name, full, per)
     lines += ['', 'The cell-1 voltage-bias scenario is a sensor fault: the cost model is '
-              'unchanged and the decision maker keeps its plan (`test_core.py::'
+              'unchanged and the decision maker keeps its plan (`test_decision_core.py::'
               'test_a_sensor_fault_does_not_replan`).', '']
     lines += [f'![{n}](pareto_{n}.png)' for n, *_ in SCENARIOS]
     with open(os.path.join(a.out, 'report.md'), 'w', encoding='utf-8') as fh:

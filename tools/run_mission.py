@@ -28,6 +28,9 @@ The run folder gets:
                        diagnoser in the order received (k11_dx.scorecard.records)
     prognoses.jsonl    every /k11/prognosis message, one JSON object a line, in the
                        order received (infinite RULs as null)
+    timeline.png       when a diagnoser, prognoser or decision maker ran: the run's
+                       timeline (fault injected, each diagnoser's status, prognoses,
+                       plans, waypoints reached), like the paper's Figs. 10, 12, 13
     plans.jsonl        every /k11/plan message (the decision maker's plans and
                        re-plans, with the planner's reason), one JSON object a line
     prognosis_*.png    when a prognoser ran: per constraint (battery EOD, the first
@@ -933,6 +936,20 @@ def save_results(args: argparse.Namespace, out: str, scenario: Scenario, mission
         atomic_write(os.path.join(out, DIAGNOSES_FILE), diagnoses_jsonl(runner.diagnoses))
         atomic_write(os.path.join(out, PROGNOSES_FILE), prognoses_jsonl(runner.prognoses))
         atomic_write(os.path.join(out, PLANS_FILE), prognoses_jsonl(runner.plans))
+        if runner.diagnoses or runner.prognoses or (args.dm is not None and runner.plans):
+            from k11_core.timeline import events, timeline_figure
+            rows = events(list(runner.faults.values()),
+                          [r for name in sorted(runner.diagnoses) for r in runner.diagnoses[name]],
+                          runner.prognoses, runner.plans if args.dm is not None else [],
+                          runner.reached)
+            tmp = os.path.join(out, '.timeline.tmp.png')
+            try:
+                timeline_figure(tmp, f'{scenario.name}: the run of the loop', rows,
+                                runner.block_end_s)
+                os.replace(tmp, os.path.join(out, 'timeline.png'))
+            finally:
+                if os.path.exists(tmp):
+                    os.unlink(tmp)
         if args.dm is not None and runner.plans:
             text += '\n' + '\n'.join(f"  {'plans:' if k == 0 else '':<13} {plan_line(r).strip()}"
                                      for k, r in enumerate(runner.plans))

@@ -40,3 +40,4 @@ def test_detection_replan_and_waypoints_through_every_node(tmp_path, ros_domain_
     summary = (out / 'summary.txt').read_text()
     assert 'reached:      [1]' in summary, summary
     assert 'plan:         [1, 6, 3, 5, 2, 8, 10, 7]' in summary
+    assert (out / 'timeline.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'

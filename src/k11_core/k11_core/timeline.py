@@ -1,0 +1,125 @@
+"""The timeline of one run of the PDM loop, like the paper's Figs. 10, 12 and 13: fault
+injected, each diagnoser's status (detected, isolated, identified), each prognosis (the
+median time of the first end of life), each plan and its reason, each waypoint reached.
+ROS-free: it reads the plain records the mission runner writes (``diagnoses.jsonl``,
+``prognoses.jsonl``, ``plans.jsonl``) and the run's faults and reached waypoints.
+
+``events(...)`` gives the timeline as sorted (t_s, lane, text) rows (the summary lists
+them); ``timeline_figure(path, ...)`` draws it: the whole run on the left, the first
+minute after the first injection magnified on the right.
+"""
+from __future__ import annotations
+
+import math
+from typing import Dict, List, Sequence, Tuple
+
+STATUS = {1: 'DETECTED', 2: 'ISOLATED', 3: 'IDENTIFIED'}
+
+
+def _finite(x) -> bool:
+    return x is not None and isinstance(x, (int, float)) and math.isfinite(x)
+
+
+def events(faults: Sequence[Tuple[str, float, float]], diagnoses: Sequence[dict],
+           prognoses: Sequence[dict], plans: Sequence[dict],
+           reached: Sequence[Tuple[int, float]]) -> List[Tuple[float, str, str]]:
+    """(t_s, lane, text) rows in time order. ``faults``: (fault_id, magnitude, onset_s);
+    ``diagnoses`` / ``prognoses`` / ``plans``: the runner's records; ``reached``: (id,
+    t_s). A diagnoser's row is its status changes only."""
+    rows: List[Tuple[float, str, str]] = []
+    for fid, mag, onset in faults:
+        rows.append((float(onset), 'fault', f'{fid} {mag:g} injected'))
+    last: Dict[str, int] = {}
+    for d in diagnoses:
+        name, status = d.get('diagnoser') or '?', int(d.get('status', 0))
+        if status != last.get(name, 0):
+            top = sorted(d.get('candidates', ()), key=lambda c: -(c.get('weight') or 0.0))[:2]
+            what = ', '.join(c['fault_id'] + (f" {c['magnitude']:.3g}" if _finite(
+                c.get('magnitude')) else '') for c in top)
+            rows.append((float(d['stamp_s']), f'dx {name}',
+                         f"{STATUS.get(status, 'NOMINAL')}" + (f': {what}' if what else '')))
+            last[name] = status
+    for p in prognoses:
+        t = float(p['prediction_time_s'])
+        firsts = []
+        for e in p.get('events', ()):
+            pct = dict(zip(e.get('percentiles', ()), e.get('rul_percentiles_s', ())))
+            rul = pct.get(50.0)
+            if _finite(rul):
+                firsts.append((rul, e['event']))
+        text = (f'{min(firsts)[1]} at {t + min(firsts)[0]:.0f} s (p50)' if firsts
+                else 'no end of life within the horizon')
+        rows.append((t, f"px {p.get('prognoser') or '?'}", text))
+    for pl in plans:
+        rows.append((float(pl.get('received_at_s') or 0.0), 'plan',
+                     f"plan {pl['plan_id']}: {pl['ids']} ({pl.get('planner', '')})"))
+    for wid, t in reached:
+        rows.append((float(t), 'waypoint', f'w{wid} reached'))
+    return sorted(rows, key=lambda r: (r[0], r[1]))
+
+
+def timeline_figure(path: str, title: str, rows: Sequence[Tuple[float, str, str]],
+                    end_s: float) -> str:
+    """Draw the rows: one lane per source (fault, each diagnoser, each prognoser, plan,
+    waypoint); diagnoser lanes shaded by status. Returns ``path``."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    lanes: List[str] = []
+    for _, lane, _ in rows:
+        if lane not in lanes:
+            lanes.append(lane)
+    kinds = ('fault', 'dx', 'px', 'plan', 'waypoint')
+
+    def rank(lane: str):
+        kind = lane.split()[0]
+        return (kinds.index(kind) if kind in kinds else len(kinds), lane)
+    order = {name: k for k, name in enumerate(sorted(lanes, key=rank))}
+    onsets = [t for t, lane, _ in rows if lane == 'fault']
+    t0 = onsets[0] if onsets else 0.0
+    colours = {'DETECTED': '#f2b134', 'ISOLATED': '#4d9de0', 'IDENTIFIED': '#3bb273'}
+    fig, axes = plt.subplots(1, 2, figsize=(12, 1.2 + 0.55 * max(1, len(order))), sharey=True,
+                             gridspec_kw={'width_ratios': [2, 1]})
+    try:
+        n = len(order)
+        for lane, k in order.items():
+            y = n - 1 - k
+            lane_rows = [(t, text) for t, ln, text in rows if ln == lane]
+            for ax in axes:
+                if lane.startswith('dx '):
+                    for j, (t, text) in enumerate(lane_rows):
+                        t1 = lane_rows[j + 1][0] if j + 1 < len(lane_rows) else end_s
+                        state = text.split(':')[0]
+                        if state in colours:
+                            ax.broken_barh([(t, max(t1 - t, 0.05))], (y - 0.35, 0.7),
+                                           facecolors=colours[state])
+                else:
+                    ax.plot([t for t, _ in lane_rows], [y] * len(lane_rows), 'v' if lane ==
+                            'fault' else 'o', color='red' if lane == 'fault' else 'k', ms=5)
+        for t in onsets:
+            for ax in axes:
+                ax.axvline(t, color='red', lw=1.0, alpha=0.6)
+        axes[0].set_xlim(0.0, max(end_s, 1.0))
+        axes[1].set_xlim(max(0.0, t0 - 5.0), t0 + 60.0)
+        # the texts in the magnified view, where they can be read
+        for t, lane, text in rows:
+            if t0 - 5.0 <= t <= t0 + 60.0 and not lane.startswith('dx '):
+                axes[1].annotate(text[:40], (t, n - 1 - order[lane]), fontsize=6,
+                                 xytext=(3, 4), textcoords='offset points')
+        axes[0].set_yticks(range(n), [name for name, _ in sorted(order.items(),
+                                                                 key=lambda kv: -kv[1])],
+                           fontsize=8)
+        axes[0].set_xlabel('simulated time, s')
+        axes[1].set_xlabel('the first minute after the injection, s')
+        for ax in axes:
+            ax.grid(axis='x', alpha=0.3)
+        fig.suptitle(title, fontsize=9)
+        fig.tight_layout()
+        fig.savefig(path, dpi=100)
+    finally:
+        plt.close(fig)
+    return path
+
+
+__all__ = ['events', 'timeline_figure']
