@@ -35,7 +35,11 @@ def test_dx_score_rates_the_oracle_and_a_stand_in_on_one_scenario(tmp_path, ros_
     assert oracle['false_negative'] == '0' and oracle['contract_problems'] == '0'
     assert rows['standin_dx']['false_negative'] == '1'  # NOMINAL throughout
     assert rows['standin_dx']['classification_error'] == '1.0'
-    assert '| pl_early | parasitic_load 0.1 at 10 s | oracle | 0.50 | 0 | 0.50 |' in md, md
+    # detection, the CUSUM floor of the 0.1 A step on the bus current and the ratio, FP,
+    # isolation
+    assert '| pl_early | parasitic_load 0.1 at 10 s | oracle | 0.50 | 0.05 (bus_current_a) ' \
+        '| 9.4x | 0 | 0.50 |' in md, md
+    assert float(oracle['cusum_floor_s']) == pytest.approx(0.053, abs=0.002)
     assert '| k11_dx_oracle | `k11_dx oracle_node` | 1 |' in md
     assert (out / 'timing_pl_early.png').read_bytes()[:4] == b'\x89PNG'
     run = out / 'runs' / 'pl_early'
