@@ -104,6 +104,9 @@ RECORD_PERIOD_S = 1.0  # simulated s between recorded samples (plots, summary)
 RECORDER = 'k11_recorder'
 ROLES = ('dx', 'px', 'dm')
 ORACLE = 'k11_dx_oracle'  # the process and sync participant of --oracle-diagnosis
+LOOP_NODES = {'dx': ('k11_dx', 'qed_node'), 'px': ('k11_px', 'px_node'),
+              'dm': ('k11_dm', 'dm_node')}
+LOOP_SCENARIO = 'parasitic_load'
 BAG_RECORDER = 'k11_bag_recorder'  # the process and sync participant of --record
 DIAGNOSES_FILE = 'diagnoses.jsonl'
 PROGNOSES_FILE = 'prognoses.jsonl'
@@ -138,9 +141,14 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
                                 epilog='Exit codes: ' + __doc__.split('Exit codes: ')[1]
                                 .split('\n\n')[0])
-    p.add_argument('--scenario', default='nominal',
+    p.add_argument('--scenario', default=None,
                    help='scenario YAML file, or the name of one in '
-                        'src/k11_core/k11_core/data/scenarios (default: nominal)')
+                        'src/k11_core/k11_core/data/scenarios (default: nominal; with --loop '
+                        'parasitic_load)')
+    p.add_argument('--loop', action='store_true',
+                   help='the whole PDM loop: QED (--dx k11_dx qed_node), the prognoser (--px '
+                        'k11_px px_node) and the decision maker (--dm k11_dm dm_node) join the '
+                        'graph, each unless given otherwise; default scenario parasitic_load')
     p.add_argument('--mission', default=None, help='mission YAML file (default: the reference)')
     p.add_argument('--speed', type=float, default=None,
                    help="cruise speed, m/s (default: the scenario's cruise_speed_m_s, else "
@@ -201,7 +209,14 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     p.add_argument('--record-storage', choices=('mcap', 'sqlite3'), default='mcap',
                    help='bag storage (default mcap)')
     p.add_argument('--quiet', action='store_true', help='no progress lines')
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    if args.scenario is None:
+        args.scenario = LOOP_SCENARIO if args.loop else 'nominal'
+    if args.loop:
+        for role, node in LOOP_NODES.items():
+            if getattr(args, role) is None:
+                setattr(args, role, [list(node)] if role == 'dx' else list(node))
+    return args
 
 
 def scenario_path(name_or_path: str) -> str:

@@ -72,3 +72,21 @@ def test_the_prognoses_file_and_progress_line():
     assert 't=  300.00 s  px k11_px/ukf_ut (plan 1)' in line
     assert 'battery_eod RUL p50 13480 s' in line
     assert 'winding_overtemp:BL none within 20000 s' in line
+
+
+def test_loop_adds_qed_the_prognoser_and_the_decision_maker():
+    args = run_mission.parse_args(['--loop', '--max-sim-time', '30'])
+    assert args.scenario == 'parasitic_load'
+    assert args.dx == [['k11_dx', 'qed_node']] and args.px == ['k11_px', 'px_node']
+    assert args.dm == ['k11_dm', 'dm_node']
+    scenario_file, _, _, _, _ = run_mission.validate(args)
+    graph, participants = run_mission.build_graph(args, scenario_file)
+    assert participants == ['k11_recorder', 'k11_dx', 'k11_px', 'k11_dm']
+    assert (graph.process('k11_dm').package, graph.process('k11_dm').executable) == \
+        ('k11_dm', 'dm_node')
+    # an explicit role still wins, and the scenario can be set
+    args = run_mission.parse_args(['--loop', '--dx', 'k11_dx', 'mmae_node', '--scenario',
+                                   'nominal'])
+    assert args.dx == [['k11_dx', 'mmae_node']] and args.scenario == 'nominal'
+    assert run_mission.parse_args([]).scenario == 'nominal'
+    assert run_mission.parse_args([]).dm is None
