@@ -541,8 +541,11 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
             try:
                 def number(x: float) -> Optional[float]:
                     return float(x) if math.isfinite(x) else None
+                stamp = time_to_seconds(msg.header.stamp)
+                # when it was planned (the planner's stamp; the runner's own plan: 0);
+                # the block at which it arrived is not fixed by the sync point
                 record = {'plan_id': int(msg.plan_id), 'planner': str(msg.planner),
-                          'received_at_s': self.block_end_s,
+                          'stamp_s': stamp if math.isfinite(stamp) else 0.0,
                           'ids': [int(w.id) for w in msg.waypoints],
                           'leg_speed_m_s': [float(v) for v in msg.leg_speed_m_s],
                           'predicted_reward': number(msg.predicted_reward),
@@ -688,7 +691,7 @@ def plan_line(record: Dict[str, Any]) -> str:
     """A progress line for a new plan from the decision maker."""
     speeds = sorted(set(record['leg_speed_m_s']))
     energy = record['predicted_energy_j']
-    return (f"  t={record['received_at_s']:8.2f} s  plan {record['plan_id']} "
+    return (f"  t={record['stamp_s']:8.2f} s  plan {record['plan_id']} "
             f"({record['planner']}): {record['ids']} at {speeds} m/s"
             + (f", predicted reward {record['predicted_reward']:g}"
                if record['predicted_reward'] is not None else '')

@@ -23,7 +23,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from k11_conversions import topics
-from k11_conversions.convert import batch_msg_to_readings, time_to_seconds
+from k11_conversions.convert import batch_msg_to_readings, seconds_to_time, time_to_seconds
 from k11_conversions.node_main import quiet_subscription, run_nodes
 from k11_conversions.params import Param, ParameterError, declare_parameters
 from k11_conversions.plans import msg_to_goals, plan_waypoints_to_msg
@@ -76,8 +76,10 @@ def plan_msg(core: DecisionCore, decision) -> WaypointList:
     else:
         wps = [PlanWaypoint(0, core.pose.x_m, core.pose.y_m, min(core.config.speeds_m_s), 0.0)]
     planner = f'k11_dm/{r.solver}: {decision.trigger}'[:200]
-    return plan_waypoints_to_msg(wps, decision.plan_id, planner, r.reward, r.energy_j,
-                                 r.duration_s, math.nan)
+    msg = plan_waypoints_to_msg(wps, decision.plan_id, planner, r.reward, r.energy_j,
+                                r.duration_s, math.nan)
+    msg.header.stamp = seconds_to_time(decision.t_s)   # when it was planned (sensor clock)
+    return msg
 
 
 class DmNode(Node):

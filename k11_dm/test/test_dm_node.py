@@ -39,7 +39,7 @@ def test_qed_diagnosis_replans_the_parasitic_load_mission(tmp_path, ros_domain_i
     assert [p['plan_id'] for p in plans] == [1, 2], plans
     assert sorted(plans[0]['ids']) == list(range(1, 11))
     assert plans[1]['ids'] == [1, 6, 3, 5, 2, 8, 10, 7]
-    assert 50.0 < plans[1]['received_at_s'] <= 53.0
+    assert 50.0 < plans[1]['stamp_s'] <= 53.0
     assert 'diagnosis changed' in plans[1]['planner'] and 'parasitic_load' in plans[1]['planner']
     assert 'plans:' in result.stdout
     log = (out / 'logs' / 'sim_lc.log').read_text()

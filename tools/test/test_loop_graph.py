@@ -33,7 +33,7 @@ def test_detection_replan_and_waypoints_through_every_node(tmp_path, ros_domain_
     assert [p['plan_id'] for p in plans] == [1, 2]
     assert plans[1]['ids'] == [1, 6, 3, 5, 2, 8, 10, 7]       # the paper's Fig. 11 plan
     prognoses = _lines(out / 'prognoses.jsonl')
-    after = [p for p in prognoses if p['prediction_time_s'] > plans[1]['received_at_s']]
+    after = [p for p in prognoses if p['prediction_time_s'] > plans[1]['stamp_s']]
     assert after and all(p['plan_id'] == 2 for p in after), [p['plan_id'] for p in prognoses]
     log = (out / 'logs' / 'sim_lc.log').read_text()
     assert 'plan 2' in log

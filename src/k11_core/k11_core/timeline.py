@@ -51,7 +51,7 @@ def events(faults: Sequence[Tuple[str, float, float]], diagnoses: Sequence[dict]
                 else 'no end of life within the horizon')
         rows.append((t, f"px {p.get('prognoser') or '?'}", text))
     for pl in plans:
-        rows.append((float(pl.get('received_at_s') or 0.0), 'plan',
+        rows.append((float(pl.get('stamp_s') or 0.0), 'plan',
                      f"plan {pl['plan_id']}: {pl['ids']} ({pl.get('planner', '')})"))
     for wid, t in reached:
         rows.append((float(t), 'waypoint', f'w{wid} reached'))

@@ -18,7 +18,7 @@ def test_rows_in_time_order_with_status_changes_only(tmp_path):
          'rul_percentiles_s': [12000.0, 13300.0, 14000.0]},
         {'event': 'winding_overtemp:BL', 'percentiles': [5.0, 50.0, 95.0],
          'rul_percentiles_s': [None, None, None]}]}]
-    plans = [{'plan_id': 2, 'ids': [1, 6], 'planner': 'k11_dm/exact: x', 'received_at_s': 52.0}]
+    plans = [{'plan_id': 2, 'ids': [1, 6], 'planner': 'k11_dm/exact: x', 'stamp_s': 52.0}]
     rows = events([('parasitic_load', 0.1, 50.0)], diagnoses, prognoses, plans, [(1, 1855.4)])
     assert [r[0] for r in rows] == sorted(r[0] for r in rows)
     assert [r[2].split(':')[0] for r in rows if r[1] == 'dx qed'] == ['DETECTED', 'IDENTIFIED']
