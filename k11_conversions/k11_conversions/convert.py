@@ -40,6 +40,13 @@ def time_to_seconds(stamp: Time) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def odometry_pose(msg) -> Tuple[float, float, float]:
+    """(x_m, y_m, heading_rad) of a nav_msgs/Odometry (the yaw of its orientation)."""
+    q = msg.pose.pose.orientation
+    heading = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    return float(msg.pose.pose.position.x), float(msg.pose.pose.position.y), heading
+
+
 def sensors_to_msg(reading: SensorReading, frame_id: str = 'base_link') -> Sensors:
     msg = Sensors()
     msg.header.stamp = seconds_to_time(reading.stamp_s)

@@ -23,7 +23,12 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from k11_conversions import topics
-from k11_conversions.convert import batch_msg_to_readings, seconds_to_time, time_to_seconds
+from k11_conversions.convert import (
+    batch_msg_to_readings,
+    odometry_pose,
+    seconds_to_time,
+    time_to_seconds,
+)
 from k11_conversions.node_main import quiet_subscription, run_nodes
 from k11_conversions.params import Param, ParameterError, declare_parameters
 from k11_conversions.plans import msg_to_goals, plan_waypoints_to_msg
@@ -161,9 +166,7 @@ class DmNode(Node):
         self.sync.received(topics.MISSION_PROGRESS)
 
     def _on_odom(self, msg: Odometry) -> None:
-        q = msg.pose.pose.orientation
-        heading = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-        self.core.on_pose(msg.pose.pose.position.x, msg.pose.pose.position.y, heading)
+        self.core.on_pose(*odometry_pose(msg))
         self.sync.received(topics.STD_ODOM_ESTIMATE)
 
     def _on_batch(self, msg: SensorsBatch) -> None:

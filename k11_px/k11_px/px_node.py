@@ -26,6 +26,7 @@ from k11_conversions import topics
 from k11_conversions.convert import (
     batch_msg_to_readings,
     msg_to_sensors,
+    odometry_pose,
     seconds_to_time,
     time_to_seconds,
 )
@@ -239,9 +240,7 @@ class PxNode(Node):
         self.sync.received(topics.MISSION_PROGRESS)
 
     def _on_odom(self, msg: Odometry) -> None:
-        q = msg.pose.pose.orientation
-        heading = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-        self.core.on_pose(msg.pose.pose.position.x, msg.pose.pose.position.y, heading)
+        self.core.on_pose(*odometry_pose(msg))
         self.sync.received(topics.STD_ODOM_ESTIMATE)
 
     # -- predictions ------------------------------------------------------------
