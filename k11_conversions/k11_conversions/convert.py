@@ -19,6 +19,7 @@ from k11_msgs.msg import ActiveFault, EolEvent, GroundTruth, Sensors, WheelComma
 
 if TYPE_CHECKING:
     import numpy.typing as npt
+    from nav_msgs.msg import Odometry
 
     from k11_core.faults import FaultInjection
     from k11_core.rover import TruthState
@@ -40,7 +41,7 @@ def time_to_seconds(stamp: Time) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def odometry_pose(msg) -> Tuple[float, float, float]:
+def odometry_pose(msg: 'Odometry') -> Tuple[float, float, float]:
     """(x_m, y_m, heading_rad) of a nav_msgs/Odometry (the yaw of its orientation)."""
     q = msg.pose.pose.orientation
     heading = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
