@@ -79,6 +79,7 @@ sys.path.insert(0, TOOLS)
 
 import numpy as np  # noqa: E402
 
+from k11_core.procstat import process_cpu_s, process_peak_rss_mb  # noqa: E402
 from k11_graph import (  # noqa: E402
     Graph,
     GraphError,
@@ -729,9 +730,9 @@ def prognosis_summary(prognoses: List[Dict[str, Any]], eol_events: Sequence[Tupl
                      for k, s in enumerate(scores))
 
 
-def prognoses_jsonl(prognoses: List[Dict[str, Any]]) -> str:
-    """One JSON object a line, in the order received."""
-    return ''.join(json.dumps(rec, sort_keys=True, allow_nan=False) + '\n' for rec in prognoses)
+def records_jsonl(records: List[Dict[str, Any]]) -> str:
+    """One JSON object a line, in the order received (prognoses.jsonl, plans.jsonl)."""
+    return ''.join(json.dumps(rec, sort_keys=True, allow_nan=False) + '\n' for rec in records)
 
 
 def diagnoses_jsonl(diagnoses: Dict[str, List[Dict[str, Any]]]) -> str:
@@ -895,28 +896,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                         end_reason, exit_code, wall_time_s, cpu, peak_mb)
 
 
-def process_cpu_s(pid: int) -> Optional[float]:
-    """User + system CPU time of a running process, s (None when it is gone)."""
-    try:
-        with open(f'/proc/{pid}/stat', encoding='ascii') as handle:
-            fields = handle.read().rsplit(')', 1)[1].split()
-    except OSError:
-        return None
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
-def process_peak_rss_mb(pid: int) -> Optional[float]:
-    """Peak resident memory (VmHWM) of a running process, MB (None when it is gone)."""
-    try:
-        with open(f'/proc/{pid}/status', encoding='ascii') as handle:
-            for line in handle:
-                if line.startswith('VmHWM:'):
-                    return int(line.split()[1]) / 1024.0
-    except (OSError, ValueError, IndexError):
-        return None
-    return None
-
-
 def time_of(truth: GroundTruth) -> float:
     return truth.header.stamp.sec + truth.header.stamp.nanosec * 1e-9
 
@@ -952,8 +931,8 @@ def save_results(args: argparse.Namespace, out: str, scenario: Scenario, mission
     try:
         record.save(os.path.join(out, 'run.npz'))
         atomic_write(os.path.join(out, DIAGNOSES_FILE), diagnoses_jsonl(runner.diagnoses))
-        atomic_write(os.path.join(out, PROGNOSES_FILE), prognoses_jsonl(runner.prognoses))
-        atomic_write(os.path.join(out, PLANS_FILE), prognoses_jsonl(runner.plans))
+        atomic_write(os.path.join(out, PROGNOSES_FILE), records_jsonl(runner.prognoses))
+        atomic_write(os.path.join(out, PLANS_FILE), records_jsonl(runner.plans))
         if runner.diagnoses or runner.prognoses or (args.dm is not None and runner.plans):
             from k11_core.timeline import events, timeline_figure
             rows = events(list(runner.faults.values()),

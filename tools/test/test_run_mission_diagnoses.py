@@ -66,7 +66,7 @@ def test_the_prognoses_file_and_progress_line():
                {'event': 'winding_overtemp:BL', 'time_of_event_s': None, 'rul_mean_s': None,
                 'rul_std_s': None, 'percentiles': [5.0, 50.0, 95.0],
                 'rul_percentiles_s': [None, None, None], 'probability_within_horizon': 0.0}]}
-    text = run_mission.prognoses_jsonl([rec, rec])
+    text = run_mission.records_jsonl([rec, rec])
     assert [json.loads(line) for line in text.splitlines()] == [rec, rec]
     line = run_mission.prognosis_line(rec)
     assert 't=  300.00 s  px k11_px/ukf_ut (plan 1)' in line

@@ -33,6 +33,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 from k11_core import bags as kbags
 from k11_core.faults import FaultInjection, Progression, parse_fault_id
+from k11_core.procstat import process_cpu_s, process_peak_rss_mb
 
 from . import records as rec
 from .runner import Diagnoser, RunResult, workspace_root
@@ -208,26 +209,6 @@ def diagnoser_commands(diagnosers: Sequence[Diagnoser],
     return out
 
 
-def _cpu_s(pid: int) -> Optional[float]:
-    try:
-        with open(f'/proc/{pid}/stat', encoding='ascii') as handle:
-            fields = handle.read().rsplit(')', 1)[1].split()
-    except OSError:
-        return None
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
-def _peak_mb(pid: int) -> Optional[float]:
-    try:
-        with open(f'/proc/{pid}/status', encoding='ascii') as handle:
-            for line in handle:
-                if line.startswith('VmHWM:'):
-                    return int(line.split()[1]) / 1024.0
-    except (OSError, ValueError, IndexError):
-        return None
-    return None
-
-
 class _Procs:
     """The processes of one bag's replay, each in a session of its own; stopped by
     their own process groups only."""
@@ -326,8 +307,8 @@ def replay_bag(sc: BagScenario, diagnosers: Sequence[Diagnoser], oracle_delay_s:
                     + (procs.tail(dead[0], 1) or '(no output)'))
                 break
             for lb in labels:
-                cpu[lb] = _cpu_s(procs.procs[lb].pid)
-                peak[lb] = _peak_mb(procs.procs[lb].pid)
+                cpu[lb] = process_cpu_s(procs.procs[lb].pid)
+                peak[lb] = process_peak_rss_mb(procs.procs[lb].pid)
             time.sleep(0.2)
         code = replay.poll()
         if code is None:
@@ -339,8 +320,8 @@ def replay_bag(sc: BagScenario, diagnosers: Sequence[Diagnoser], oracle_delay_s:
                                    + (procs.tail('bag_replay', 1) or '(no output)'))
         result.exit_code = code
         for lb in labels:
-            cpu[lb] = _cpu_s(procs.procs[lb].pid) or cpu.get(lb)
-            peak[lb] = _peak_mb(procs.procs[lb].pid) or peak.get(lb)
+            cpu[lb] = process_cpu_s(procs.procs[lb].pid) or cpu.get(lb)
+            peak[lb] = process_peak_rss_mb(procs.procs[lb].pid) or peak.get(lb)
         time.sleep(0.3)
         rc = procs.stop(RECORDER, signal.SIGINT)
         if rc not in (0, None):
