@@ -9,8 +9,8 @@ Each case is simulated at 20 Hz with sensor noise, in process (no ROS): the prog
 core takes every sample as the node does, the oracle's diagnosis (true fault, 5 %
 1-sigma on its magnitude) arrives 1 s after each onset, and a prediction is made on a
 fixed schedule until the event (k11_px/k11_px/evaluation.py). Writes report.md,
-predictions.csv and one RUL plot per case to --out. Seeded: two runs give the same
-tables.
+predictions.csv, results.json (the tables' figures, no wall times) and one RUL plot per
+case to --out. Seeded: two runs give the same tables.
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from typing import List
+from typing import List, Optional
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -104,6 +104,39 @@ def _fmt(x: float, digits: int = 0) -> str:
     return f'{x:.{digits}f}'
 
 
+def _write_results(path: str, results: list) -> None:
+    """Each case's truth, first prediction and metrics as JSON (tools/paper.py reads it);
+    no wall times, so that the same seed gives the same file."""
+    import json
+
+    def number(x: Optional[float]) -> Optional[float]:
+        return float(x) if x is not None and math.isfinite(x) else None
+    out = []
+    for r in results:
+        first = r.points[0] if r.points else None
+        s = r.summary
+        out.append({
+            'case': r.case.name, 'description': r.case.description, 'event': r.case.event,
+            'paper': r.case.paper, 'true_event_s': number(r.true_event_s),
+            'true_events_s': {k: number(v) for k, v in sorted(r.true_events.items())},
+            'first_prediction': None if first is None else {
+                't_s': number(first.t_s), 'rul_p05_s': number(first.rul_p05_s),
+                'rul_p50_s': number(first.rul_p50_s), 'rul_p95_s': number(first.rul_p95_s)},
+            'predictions': len(r.points),
+            'max_overtemp_probability': max(
+                (v for p in r.points for k, v in p.probabilities
+                 if k.startswith('winding_overtemp')), default=None),
+            'metrics': None if s is None else {
+                'alpha_lambda_005': bool(s.alpha_lambda_005),
+                'alpha_lambda_020': bool(s.alpha_lambda_020),
+                'ra_at_lambda': number(s.ra_at_lambda), 'cra': number(s.cra),
+                'ph_005_s': number(s.ph_005_s)},
+            'notes': list(r.notes)})
+    with open(path, 'w', encoding='utf-8') as fh:
+        json.dump(out, fh, indent=1, sort_keys=True)
+        fh.write('\n')
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--out', default=os.path.join(ROOT, 'k11_px', 'docs', 'paper'))
@@ -139,6 +172,7 @@ def main(argv=None) -> int:
                             repr(r.true_event_s - p.t_s), repr(p.rul_p05_s), repr(p.rul_p50_s),
                             repr(p.rul_p95_s), repr(p.rul_mean_s), repr(p.rul_std_s),
                             repr(p.probability_within_horizon), repr(p.wall_s)])
+    _write_results(os.path.join(a.out, 'results.json'), results)
     lines = ["# The prognoser on the paper's figures", '',
              f'`./k11 exec python tools/px_paper.py --method {a.method}` '
              f'({len(results)} cases, {wall:.0f} s wall on this 2-core machine, '

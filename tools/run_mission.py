@@ -1,14 +1,20 @@
 #!/usr/bin/env python3
 """Run a K11 mission through the node graph and leave a run folder behind.
 
-Starts the processes of a graph file (default tools/graphs/reference.launch.yaml:
-the simulator and the locomotion controller in one process, sync blocks of 1 s
-of simulated time), joins the graph itself as the sync participant
-'k11_recorder' (mission goals, the plan, the record of the run and of every
-diagnosis), shows progress (and each diagnoser's status changes), and stops
-at mission end, at the first end-of-life event (eqs. 41-45: the rover cannot
-be operated past it) of the kinds the scenario's stop_on names (any kind when
-it names none), or at --max-sim-time.
+By default the whole PDM loop on the paper's parasitic-load scenario (8.2): the
+processes of a graph file (default tools/graphs/reference.launch.yaml: the
+simulator and the locomotion controller in one process, sync blocks of 1 s of
+simulated time) plus QED (k11_dx qed_node), the prognoser (k11_px px_node) and
+the decision maker (k11_dm dm_node), each a process of its own and each
+replaceable (--dx/--px/--dm). The runner joins the graph itself as the sync
+participant 'k11_recorder' (mission goals, the record of the run and of every
+diagnosis, prognosis and plan), shows progress (fault onsets, each diagnoser's
+status changes, prognoses, re-plans with their reason, waypoints), and stops at
+mission end, at the first end-of-life event (eqs. 41-45: the rover cannot be
+operated past it) of the kinds the scenario's stop_on names (any kind when it
+names none), or at --max-sim-time. --no-loop runs only the graph file's
+processes and the roles given; without a decision maker the runner plans: the
+exact shortest open tour through every goal at the cruise speed.
 
 The scenario file's duration_s, cruise_speed_m_s, locomotion and stop_on apply
 when the file sets them: duration_s is the max simulated time unless
@@ -16,6 +22,12 @@ when the file sets them: duration_s is the max simulated time unless
 locomotion the control law unless --controller ('proportional' ->
 proportional, 'friction_robust' -> auto: the robust law engages once a
 friction fault is identified), stop_on the EOL events that end the run.
+A decision maker given as PKG EXE gets the scenario's duration_s (else the max
+simulated time) as its time_limit_mission_s: its plans must end before the
+mission's time is up; a shorter --max-sim-time only cuts the run short and
+leaves the decisions as in the full run. A law other than auto is given to a
+PKG EXE prognoser and decision maker as control_law, so that they predict and
+plan with the law the controller keeps.
 Same seed and scenario, same record: run.npz is identical byte for byte.
 
 The run folder gets:
@@ -50,9 +62,6 @@ when Fast DDS shows the other rover late, stopped in the first seconds);
 --hang-timeout s of wall time); 5 --wall-timeout reached; 6 the results could
 not be saved (the summary is still printed); 130 SIGINT or SIGHUP; 143 SIGTERM.
 Results are saved in every case that started the graph.
-
-Until the decision maker exists, the plan is the exact shortest open tour
-through every goal at the cruise speed.
 """
 from __future__ import annotations
 
@@ -67,6 +76,7 @@ import signal
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, Union
 
 # Generated messages check their fields (Jazzy skips it unless set); read at the
@@ -107,13 +117,18 @@ ROLES = ('dx', 'px', 'dm')
 ORACLE = 'k11_dx_oracle'  # the process and sync participant of --oracle-diagnosis
 LOOP_NODES = {'dx': ('k11_dx', 'qed_node'), 'px': ('k11_px', 'px_node'),
               'dm': ('k11_dm', 'dm_node')}
-LOOP_SCENARIO = 'parasitic_load'
+LOOP_SCENARIO = 'parasitic_load'   # the default: shows the loop at work (paper 8.2)
+NO_LOOP_SCENARIO = 'nominal'
 BAG_RECORDER = 'k11_bag_recorder'  # the process and sync participant of --record
 DIAGNOSES_FILE = 'diagnoses.jsonl'
 PROGNOSES_FILE = 'prognoses.jsonl'
 PLANS_FILE = 'plans.jsonl'
 MAX_SPEED_M_S = 1.6  # the rover's wheel speed limit (8 rad/s) times the wheel radius (0.2 m)
 DEFAULT_MAX_SIM_TIME_S = 30000.0
+# A PKG EXE decision maker is told the mission's time limit (the scenario's duration_s,
+# else the run's cap) under this parameter name.
+DM_TIME_LIMIT_PARAMETER = 'time_limit_mission_s'
+CONTROL_LAW_PARAMETER = 'control_law'   # of the prognoser and the decision maker
 MAX_SIM_TIME_S = 1.0e7  # the simulator's duration_s limit (k11_core.faults.MAX_TIME_S)
 CONTROLLER_OF_LOCOMOTION = {'proportional': 'proportional', 'friction_robust': 'auto'}
 EXIT_OK, EXIT_USAGE, EXIT_NODE_DIED, EXIT_HUNG, EXIT_WALL_TIMEOUT, EXIT_SAVE_FAILED = \
@@ -144,12 +159,15 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
                                 .split('\n\n')[0])
     p.add_argument('--scenario', default=None,
                    help='scenario YAML file, or the name of one in '
-                        'src/k11_core/k11_core/data/scenarios (default: nominal; with --loop '
-                        'parasitic_load)')
-    p.add_argument('--loop', action='store_true',
-                   help='the whole PDM loop: QED (--dx k11_dx qed_node), the prognoser (--px '
-                        'k11_px px_node) and the decision maker (--dm k11_dm dm_node) join the '
-                        'graph, each unless given otherwise; default scenario parasitic_load')
+                        'src/k11_core/k11_core/data/scenarios (default: parasitic_load; with '
+                        '--no-loop nominal)')
+    p.add_argument('--loop', action=argparse.BooleanOptionalAction, default=True,
+                   help='the whole PDM loop (the default): QED (--dx k11_dx qed_node), the '
+                        'prognoser (--px k11_px px_node) and the decision maker (--dm k11_dm '
+                        'dm_node) join the graph, each unless given otherwise. --no-loop: only '
+                        "the graph file's processes and the roles given with --dx/--px/--dm; "
+                        'without --dm the runner plans (the shortest tour through every goal '
+                        'at the cruise speed)')
     p.add_argument('--mission', default=None, help='mission YAML file (default: the reference)')
     p.add_argument('--speed', type=float, default=None,
                    help="cruise speed, m/s (default: the scenario's cruise_speed_m_s, else "
@@ -212,7 +230,7 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
     p.add_argument('--quiet', action='store_true', help='no progress lines')
     args = p.parse_args(argv)
     if args.scenario is None:
-        args.scenario = LOOP_SCENARIO if args.loop else 'nominal'
+        args.scenario = LOOP_SCENARIO if args.loop else NO_LOOP_SCENARIO
     if args.loop:
         for role, node in LOOP_NODES.items():
             if getattr(args, role) is None:
@@ -286,12 +304,15 @@ def validate(args: argparse.Namespace) -> Tuple[str, Scenario, str, Mission, flo
 
 
 def apply_scenario(args: argparse.Namespace, scenario: Scenario, scenario_file: str) -> None:
-    """The scenario's run settings, where the file sets them and no option overrides."""
+    """The scenario's run settings, where the file sets them and no option overrides;
+    args.mission_time_limit_s: the scenario's duration_s, else the max simulated time."""
     given = set(scenario.keys_given)
     where = f"scenario '{scenario_file}'"
     if args.max_sim_time is None:
         args.max_sim_time = (scenario.duration_s if 'duration_s' in given
                              else DEFAULT_MAX_SIM_TIME_S)
+    args.mission_time_limit_s = (scenario.duration_s if 'duration_s' in given
+                                 else args.max_sim_time)
     if args.speed is None and 'cruise_speed_m_s' in given:
         if not 0.0 < scenario.cruise_speed_m_s <= MAX_SPEED_M_S:
             raise UsageError(f"{where}: key 'cruise_speed_m_s': {scenario.cruise_speed_m_s:g} "
@@ -330,6 +351,7 @@ def build_graph(args: argparse.Namespace, scenario_file: str) -> Tuple[Graph, Li
     if RECORDER not in participants:
         participants.insert(0, RECORDER)
     replacements = {}
+    node_roles = {}   # label -> role of each PKG EXE replacement (told the run's settings)
     for role in ROLES:
         given = getattr(args, role)
         if given is None:
@@ -338,6 +360,7 @@ def build_graph(args: argparse.Namespace, scenario_file: str) -> Tuple[Graph, Li
             label = f'k11_{role}' if n == 1 else f'k11_{role}_{n}'
             if len(replacement) == 2 and not any(' ' in r for r in replacement):
                 replacements[label] = tuple(replacement)
+                node_roles[label] = role
             else:
                 cmd = ' '.join(replacement)
                 # The n-th diagnoser must not take the first one's name (and sync place).
@@ -356,6 +379,9 @@ def build_graph(args: argparse.Namespace, scenario_file: str) -> Tuple[Graph, Li
                                                    **arg_values})
         for label, replacement in replacements.items():
             graph = replace_role(graph, label, replacement)
+        for label, role in node_roles.items():
+            for name, value in role_parameters(args, role):
+                graph = with_parameter(graph, label, name, value)
         if args.oracle_diagnosis is not None and ORACLE not in graph.labels:
             oracle = ProcessSpec(label=ORACLE, kind='node', package='k11_dx',
                                  executable='oracle_node', node_name=ORACLE,
@@ -369,6 +395,27 @@ def build_graph(args: argparse.Namespace, scenario_file: str) -> Tuple[Graph, Li
     if problems:
         raise UsageError(f'graph {args.graph}: ' + '; '.join(problems))
     return graph, participants
+
+
+def role_parameters(args: argparse.Namespace, role: str) -> List[Tuple[str, Any]]:
+    """What a PKG EXE node of ``role`` is told of the run: the decision maker the mission's
+    time limit; the prognoser and the decision maker a control law fixed by --controller
+    (auto: they follow the diagnoses as the controller does)."""
+    out = []
+    if role == 'dm':
+        out.append((DM_TIME_LIMIT_PARAMETER, float(args.mission_time_limit_s)))
+    if role in ('px', 'dm') and args.controller != 'auto':
+        out.append((CONTROL_LAW_PARAMETER, args.controller))
+    return out
+
+
+def with_parameter(graph: Graph, label: str, name: str, value: Any) -> Graph:
+    """A new graph whose node process ``label`` also gets parameter ``name`` (replaced if set)."""
+    processes = tuple(
+        replace(spec, parameters=tuple(p for p in spec.parameters if p[0] != name)
+                + ((name, value),)) if spec.label == label and spec.kind == 'node' else spec
+        for spec in graph.processes)
+    return Graph(path=graph.path, args=dict(graph.args), processes=processes)
 
 
 def make_run_folder(args: argparse.Namespace, scenario_name: str) -> str:

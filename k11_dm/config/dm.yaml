@@ -10,7 +10,9 @@ k11_dm:
     speeds_m_s: [0.3, 0.4, 0.5]   # m/s, the speed levels a leg may take
     energy_margin: 0.05           # share of the energy budget kept in reserve
     temp_margin_degc: 5.0         # K below 70 degC where the thermal life ends
-    time_limit_mission_s: 0.0     # s, limit on the plan's duration; 0 = none
+    time_limit_mission_s: 0.0     # s, limit on the mission's duration from its start; 0 = none
+    time_margin: 0.02             # share of the time left kept in reserve
+    control_law: ''               # '' = the controller's auto law given the diagnoses; or proportional | friction_robust
     initial_soc: 0.0              # pack SOC at the start; 0 = the model's nominal
     prognosis_margin_s: 300.0     # s, re-plan when a prognosis puts EOL before plan end + this
     pareto_points: 4              # epsilon-constraint solves tracing the Pareto set

@@ -37,7 +37,15 @@ from k11_core.lc.diagnosis import DiagnosisBook
 
 from .pareto import DEFAULT_RULE, RULES
 from .planner import SOLVERS, Hysteresis, PlanResult, plan, replan_decision
-from .problem import DEFAULT_SPEEDS_M_S, Budget, Goal, Pose, Problem, RoverCostModel
+from .problem import (
+    CONTROL_LAWS,
+    DEFAULT_SPEEDS_M_S,
+    Budget,
+    Goal,
+    Pose,
+    Problem,
+    RoverCostModel,
+)
 
 STATUS_IDENTIFIED = 3
 
@@ -62,7 +70,11 @@ class DmConfig:
     temp_margin_degc: float = 5.0
     """The thermal life ends this far below the winding limit (70 degC)."""
     time_limit_mission_s: float = math.inf
-    """s, optional limit on the plan's duration (inf = none)."""
+    """s, optional limit on the mission's duration from its start (inf = none): each plan
+    must end within what is left of it."""
+    time_margin: float = 0.02
+    """Share of the time left kept in reserve (the plans' predicted durations are within
+    0.3 % of the driven ones on the reference mission: 17 945 s driven of 18 000 s)."""
     initial_soc: Optional[float] = None
     """The pack's SOC at the mission start; None = the rover model's nominal one."""
     prognosis_margin_s: float = 300.0
@@ -73,9 +85,16 @@ class DmConfig:
     fault_change_fraction: float = 0.1
     """A diagnosed magnitude that moves by less than this share (a diagnoser refining its
     estimate) does not trigger a re-plan; a new or dropped fault, or a new law, does."""
+    control_law: str = ''
+    """The locomotion law the plans are costed with: '' = the one the controller's auto
+    law will use given the diagnoses (friction-robust on a diagnosed friction); or fixed
+    'proportional' / 'friction_robust' (a controller configured not to switch)."""
     hysteresis: Hysteresis = field(default_factory=Hysteresis)
 
     def __post_init__(self) -> None:
+        if self.control_law not in ('', *CONTROL_LAWS):
+            raise ValueError(f"control_law must be one of {('', *CONTROL_LAWS)}, got "
+                             f'{self.control_law!r}')
         if self.solver not in SOLVERS:
             raise ValueError(f'solver must be one of {SOLVERS}, got {self.solver!r}')
         if self.rule not in RULES:
@@ -86,6 +105,8 @@ class DmConfig:
                 raise ValueError(f'{name} must be finite and >= 0, got {v!r}')
         if self.time_limit_s <= 0:
             raise ValueError('time_limit_s must be > 0')
+        if not (0.0 <= self.time_margin < 1.0):
+            raise ValueError(f'time_margin must be in [0, 1), got {self.time_margin!r}')
         if not (0.0 <= self.energy_margin < 1.0):
             raise ValueError(f'energy_margin must be in [0, 1), got {self.energy_margin!r}')
         if self.initial_soc is not None and not (0.0 < self.initial_soc <= 1.0):
@@ -214,6 +235,8 @@ class DecisionCore:
 
     @property
     def control_law(self) -> str:
+        if self.config.control_law:
+            return self.config.control_law
         return 'friction_robust' if self.book.friction_multipliers() else 'proportional'
 
     def on_progress(self, plan_id: int, reached_ids: Sequence[int]) -> None:
@@ -267,8 +290,9 @@ class DecisionCore:
         keep = [k for k, i in enumerate(ids) if i not in set(self.reached)]
         return tuple(ids[k] for k in keep), tuple(speeds[k] for k in keep)
 
-    def problem(self) -> Optional[Problem]:
-        """The problem from the present state; None when every goal is reached."""
+    def problem(self, t_s: float = 0.0) -> Optional[Problem]:
+        """The problem from the present state at mission time t_s (s); None when every
+        goal is reached. The mission's time limit is what is left of it at t_s."""
         cfg = self.config
         left = tuple(g for g in self.goals if g.id not in set(self.reached))
         if not left:
@@ -277,14 +301,15 @@ class DecisionCore:
                                cfg.temp_margin_degc, cfg.initial_soc)
         usable = model.usable_energy_j(cfg.speeds_m_s)
         budget = Budget(max(usable - self.energy_used_j, 0.0), cfg.energy_margin,
-                        cfg.time_limit_mission_s)
+                        max(cfg.time_limit_mission_s - max(float(t_s), 0.0), 0.0)
+                        * (1.0 - cfg.time_margin))
         return Problem(left, budget, self.pose, tuple(cfg.speeds_m_s), model)
 
     def replan(self, t_s: float) -> Decision:
         trigger = '; '.join(dict.fromkeys(self.pending)) or 'requested'
         self.pending = []
         cfg = self.config
-        problem = self.problem()
+        problem = self.problem(t_s)
         if problem is None:
             d = Decision(False, self.plan_id, None, trigger, 'every goal reached', t_s)
             self.log.append(d)

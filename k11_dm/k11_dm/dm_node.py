@@ -55,8 +55,12 @@ PARAMETERS = (
     Param('energy_margin', 0.05, 'Share of the energy budget kept in reserve', (0.0, 0.9)),
     Param('temp_margin_degc', 5.0, 'The thermal life ends this far below 70 degC, K',
           (0.0, 50.0)),
-    Param('time_limit_mission_s', 0.0, "Limit on the plan's duration, s; 0 = none",
-          (0.0, 1e7)),
+    Param('time_limit_mission_s', 0.0, "Limit on the mission's duration from its start, s: "
+          'each plan ends within what is left of it; 0 = none', (0.0, 1e7)),
+    Param('time_margin', 0.02, 'Share of the time left kept in reserve', (0.0, 0.9)),
+    Param('control_law', '', "Locomotion law the plans are costed with: '' = the one "
+          'k11_lc will use given the diagnoses (friction-robust on a diagnosed friction); '
+          'or fixed', choices=('', 'proportional', 'friction_robust')),
     Param('initial_soc', 0.0, "Pack SOC at the mission start; 0 = the rover model's "
           'nominal one', (0.0, 1.0)),
     Param('prognosis_margin_s', 300.0, "A prognosis whose median end of life comes before "
@@ -102,6 +106,8 @@ class DmNode(Node):
                 seed=cfg['seed'], speeds_m_s=tuple(float(v) for v in cfg['speeds_m_s']),
                 energy_margin=cfg['energy_margin'], temp_margin_degc=cfg['temp_margin_degc'],
                 time_limit_mission_s=cfg['time_limit_mission_s'] or math.inf,
+                time_margin=cfg['time_margin'],
+                control_law=cfg['control_law'],
                 initial_soc=cfg['initial_soc'] or None,
                 prognosis_margin_s=cfg['prognosis_margin_s'],
                 pareto_points=cfg['pareto_points'],

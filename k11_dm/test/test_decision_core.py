@@ -136,3 +136,42 @@ def test_a_refined_magnitude_does_not_replan(core):
     assert 'refined' in line and not core.due()
     core.on_diagnosis('qed', IDENTIFIED, [Candidate('parasitic_load', 0.2, 1.0, 0.002)], 60.0)
     assert core.due()                                    # doubled: a real change
+
+
+def test_the_mission_time_limit_is_what_is_left_of_it_at_each_replan():
+    """A run capped at 18000 s: the plan must fit what is left of the cap, not the whole cap
+    from the present (the voltage-bias run of the loop drove at 0.3 m/s past its cap)."""
+    free = DecisionCore()
+    free.set_goals(GOALS)
+    unhurried = free.replan(0.0).result
+    limit = 0.8 * unhurried.duration_s
+    capped = DecisionCore(DmConfig(time_limit_mission_s=limit, time_margin=0.0))
+    capped.set_goals(GOALS)
+    first = capped.replan(0.0).result
+    assert first.duration_s <= limit
+    assert first.reward == unhurried.reward, 'faster legs keep every goal'
+    assert capped.problem(0.0).budget.time_limit_s == pytest.approx(limit)
+    assert capped.problem(limit - 100.0).budget.time_limit_s == pytest.approx(100.0)
+    assert capped.problem(1.0e9).budget.time_limit_s == 0.0
+    reserve = DecisionCore(DmConfig(time_limit_mission_s=limit, time_margin=0.02))
+    reserve.set_goals(GOALS)
+    assert reserve.problem(1000.0).budget.time_limit_s == pytest.approx(0.98 * (limit - 1000))
+    assert reserve.replan(0.0).result.duration_s <= 0.98 * limit
+
+
+def test_a_fixed_proportional_law_costs_friction_with_that_law():
+    """A controller kept proportional: the plan under friction is the proportional one."""
+    friction = [Candidate('motor_friction:BL', 10.0, 1.0, 0.003)]
+    plans = {}
+    for law in ('', 'proportional'):
+        c = DecisionCore(DmConfig(control_law=law))
+        c.set_goals(GOALS)
+        c.replan(0.0)
+        c.on_diagnosis('qed', IDENTIFIED, friction, 60.0)
+        assert c.control_law == (law or 'friction_robust')
+        c.on_pose(20.0, 9.0, 0.42)
+        c.on_energy(4000.0)
+        plans[law] = c.replan(62.0).result
+    assert plans[''].reward > plans['proportional'].reward
+    with pytest.raises(ValueError, match='control_law'):
+        DmConfig(control_law='pid')

@@ -30,7 +30,8 @@ def test_the_readme_parameter_table_is_current():
 def test_qed_diagnosis_replans_the_parasitic_load_mission(tmp_path, ros_domain_id):
     out = tmp_path / 'run'
     result = subprocess.run(
-        [sys.executable, RUN_MISSION, '--scenario', 'parasitic_load', '--max-sim-time', '80',
+        [sys.executable, RUN_MISSION, '--no-loop', '--scenario', 'parasitic_load',
+         '--max-sim-time', '80',
          '--dx', 'k11_dx', 'qed_node', '--dm', 'k11_dm', 'dm_node', '--out', str(out),
          '--domain-id', str(ros_domain_id)],
         capture_output=True, text=True, timeout=400)

@@ -13,6 +13,9 @@ scenario; 0 = the whole mission, about 15 600 s simulated) as:
 3. graph 'standins': the same plus stand-in DX, PX and DM processes
    (k11_lc/benchmarks/standin_node.py: they take the sensor batches, plan,
    diagnosis, prognosis and progress and answer the sync point, no reasoning);
+4. 'loop': the runner's default, the whole PDM loop: graph 'reference' plus QED,
+   the prognoser and the decision maker, each a process (the issue's "loop against
+   the simulator plus controller alone": its wall time over 'reference''s);
 
 and, beside them, the messaging floor on this machine: the round trip of a
 Sensors -> WheelCommand pair and of a SyncBlock -> SyncAck pair between two
@@ -24,6 +27,12 @@ in-process baseline, and each process's CPU in microseconds per simulated 20 Hz
 step (from run_info.json).
 
     ./k11 exec python k11_lc/benchmarks/bench_graph.py --sim-time 0
+    ./k11 exec python k11_lc/benchmarks/bench_graph.py --graphs reference,loop \
+        --scenario parasitic_load --sim-time 3600 --repeat 3
+
+With --repeat N the configurations run N times in turn (the order alternating), and
+the wall-time ratio of each to the first configuration is given per round: the
+like-for-like figure on a shared machine.
 """
 import argparse
 import json
@@ -58,12 +67,15 @@ def in_process(sim_time_s):
     return sim.t_s, time.perf_counter() - start
 
 
-def through_graph(sim_time_s, graph, domain_id):
+def through_graph(sim_time_s, graph, domain_id, scenario='nominal'):
     out = tempfile.mkdtemp(prefix='k11-bench-graph-')
     run = os.path.join(out, 'run')
+    loop = graph == 'loop'
     cmd = [sys.executable, os.path.join(ROOT, 'tools', 'run_mission.py'), '--out', run,
-           '--quiet', '--domain-id', str(domain_id),
-           '--graph', os.path.join(ROOT, 'tools', 'graphs', f'{graph}.launch.yaml')]
+           '--quiet', '--domain-id', str(domain_id), '--scenario', scenario,
+           '--loop' if loop else '--no-loop',
+           '--graph', os.path.join(ROOT, 'tools', 'graphs',
+                                   f"{'reference' if loop else graph}.launch.yaml")]
     if sim_time_s > 0:
         cmd += ['--max-sim-time', str(sim_time_s)]
     start = time.perf_counter()
@@ -170,7 +182,10 @@ def main():
     ap.add_argument('--sim-time', type=float, default=1200.0,
                     help='simulated seconds to run (0 = the whole mission)')
     ap.add_argument('--graphs', default='reference,standins',
-                    help='comma-separated graph files of tools/graphs/ to run')
+                    help="comma-separated configurations: graph files of tools/graphs/ "
+                         "(run without the reasoners), or 'loop' (the whole PDM loop)")
+    ap.add_argument('--scenario', default='nominal', help='scenario of the graph runs')
+    ap.add_argument('--repeat', type=int, default=1, help='rounds of the graph runs')
     ap.add_argument('--echo', choices=('sample', 'block'), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.echo:
@@ -181,16 +196,33 @@ def main():
     print(f'in-process (Simulator + LocomotionController, no ROS): {t_in:.0f} s simulated in '
           f'{wall_in:.1f} s wall = {rtf_in:.0f}x real time, '
           f'{wall_in / (t_in / STEP_S) * 1e6:.0f} us per step')
-    for graph in args.graphs.split(','):
-        t_g, wall_g, info = through_graph(args.sim_time, graph, domain)
-        steps = t_g / STEP_S
-        print(f"graph '{graph}': {t_g:.0f} s simulated in {wall_g:.1f} s wall (start-up "
-              f'included) = {t_g / wall_g:.0f}x real time; {wall_g / wall_in:.2f}x the '
-              f'in-process wall time')
-        for label, cpu_s in info['cpu_s'].items():
-            if cpu_s is not None:
-                print(f'    {label:14s} CPU {cpu_s:7.1f} s = {cpu_s / steps * 1e6:6.1f} us per '
-                      f'20 Hz step')
+    graphs = args.graphs.split(',')
+    walls = {g: [] for g in graphs}
+    for round_ in range(max(1, args.repeat)):
+        order = graphs if round_ % 2 == 0 else graphs[::-1]
+        this_round = {}
+        for graph in order:
+            t_g, wall_g, info = through_graph(args.sim_time, graph, domain, args.scenario)
+            walls[graph].append(wall_g / t_g)
+            this_round[graph] = wall_g / t_g
+            steps = t_g / STEP_S
+            print(f"round {round_ + 1}, '{graph}' ({args.scenario}): {t_g:.0f} s simulated in "
+                  f'{wall_g:.1f} s wall (start-up included) = {t_g / wall_g:.0f}x real time; '
+                  f'{wall_g / wall_in:.2f}x the in-process wall time')
+            for label, cpu_s in info['cpu_s'].items():
+                if cpu_s is not None:
+                    print(f'    {label:14s} CPU {cpu_s:7.1f} s = {cpu_s / steps * 1e6:6.1f} us '
+                          f'per 20 Hz step')
+        base = graphs[0]
+        print(f'round {round_ + 1}: wall per simulated s against {base!r}: '
+              + ', '.join(f'{g} {this_round[g] / this_round[base]:.2f}x' for g in graphs))
+    if args.repeat > 1:
+        base = graphs[0]
+        for g in graphs[1:]:
+            ratios = [w / b for w, b in zip(walls[g], walls[base])]
+            print(f'{g} / {base}, wall per simulated s over {len(ratios)} rounds: '
+                  f'{min(ratios):.2f}x - {max(ratios):.2f}x (median '
+                  f'{statistics.median(ratios):.2f}x)')
     for kind, what in (('sample', 'Sensors -> WheelCommand (a 20 Hz lockstep step)'),
                        ('block', 'SyncBlock -> SyncAck (one sync block)')):
         rtt_us, cpu_us = messaging_floor(kind, domain + 1)

@@ -40,7 +40,8 @@ def _run(tmp_path, name, domain_id, extra=()):
         '  - {id: 2, x_m: 60.0, y_m: -20.0, reward: 10}\n')
     out = tmp_path / name
     result = subprocess.run(
-        [sys.executable, RUNNER, '--scenario', str(scenario), '--mission', str(mission),
+        [sys.executable, RUNNER, '--no-loop',
+         '--scenario', str(scenario), '--mission', str(mission),
          '--out', str(out), '--domain-id', str(domain_id), '--max-sim-time', '150',
          '--wall-timeout', '240', '--quiet', *extra],
         capture_output=True, text=True, timeout=300)

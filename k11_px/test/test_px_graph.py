@@ -22,7 +22,8 @@ def _p50(event):
 def test_qed_diagnosis_moves_the_eod_prognosis_through_the_graph(tmp_path, ros_domain_id):
     out = tmp_path / 'run'
     result = subprocess.run(
-        [sys.executable, RUN_MISSION, '--scenario', 'parasitic_load', '--max-sim-time', '110',
+        [sys.executable, RUN_MISSION, '--no-loop',
+         '--scenario', 'parasitic_load', '--max-sim-time', '110',
          '--dx', 'k11_dx', 'qed_node', '--px', 'k11_px', 'px_node', '--out', str(out),
          '--domain-id', str(ros_domain_id)],
         capture_output=True, text=True, timeout=400)

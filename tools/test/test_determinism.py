@@ -22,7 +22,8 @@ RUNNER = os.path.join(os.path.dirname(__file__), '..', 'run_mission.py')
 def _run(tmp_path, name, domain, scenario, mission):
     out = tmp_path / name
     result = subprocess.run(
-        [sys.executable, RUNNER, '--scenario', str(scenario), '--mission', str(mission),
+        [sys.executable, RUNNER, '--no-loop',
+         '--scenario', str(scenario), '--mission', str(mission),
          '--out', str(out), '--domain-id', str(domain), '--oracle-diagnosis', '0.25',
          '--max-sim-time', '150', '--wall-timeout', '240', '--quiet'],
         capture_output=True, text=True, timeout=300)

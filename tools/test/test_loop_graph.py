@@ -1,7 +1,8 @@
 """The PDM loop through the graph (paper 8): the simulator and controller, QED, the
 prognoser and the decision maker as separate processes on a shortened parasitic-load
-run. The diagnosis reaches the decision maker and the prognoser, the new plan reaches
-the controller and the prognoser, and the rover reaches the new plan's first waypoint."""
+run, the runner's default (no role or scenario given). The diagnosis reaches the
+decision maker and the prognoser, the new plan reaches the controller and the
+prognoser, and the rover reaches the new plan's first waypoint."""
 import json
 import os
 import subprocess
@@ -20,9 +21,8 @@ def _lines(path):
 def test_detection_replan_and_waypoints_through_every_node(tmp_path, ros_domain_id):
     out = tmp_path / 'run'
     result = subprocess.run(
-        [sys.executable, RUNNER, '--scenario', 'parasitic_load', '--max-sim-time', '2100',
-         '--dx', 'k11_dx', 'qed_node', '--px', 'k11_px', 'px_node', '--dm', 'k11_dm', 'dm_node',
-         '--out', str(out), '--domain-id', str(ros_domain_id), '--wall-timeout', '500'],
+        [sys.executable, RUNNER, '--max-sim-time', '2100', '--out', str(out),
+         '--domain-id', str(ros_domain_id), '--wall-timeout', '500'],
         capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     diagnoses = _lines(out / 'diagnoses.jsonl')

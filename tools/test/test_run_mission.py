@@ -20,7 +20,7 @@ def test_short_mission_leaves_a_complete_run_folder(tmp_path, ros_domain_id):
         '  - {id: 2, x_m: 25.0, y_m: -10.0, reward: 60}\n')
     out = tmp_path / 'run'
     result = subprocess.run(
-        [sys.executable, RUNNER, '--mission', str(mission), '--out', str(out),
+        [sys.executable, RUNNER, '--no-loop', '--mission', str(mission), '--out', str(out),
          '--domain-id', str(ros_domain_id), '--max-sim-time', '600', '--wall-timeout', '240'],
         capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout + result.stderr
@@ -41,7 +41,8 @@ def test_short_mission_leaves_a_complete_run_folder(tmp_path, ros_domain_id):
 
 
 def test_unknown_scenario_is_refused_with_the_known_ones(ros_domain_id):
-    result = subprocess.run([sys.executable, RUNNER, '--scenario', 'no_such_scenario'],
+    result = subprocess.run([sys.executable, RUNNER, '--no-loop',
+                             '--scenario', 'no_such_scenario'],
                             capture_output=True, text=True, timeout=60)
     assert result.returncode != 0
     assert "unknown scenario 'no_such_scenario'" in result.stderr and 'nominal' in result.stderr
@@ -58,7 +59,8 @@ def test_oracle_diagnosis_switches_the_lc_to_the_friction_robust_law(tmp_path, r
                        'waypoints:\n  - {id: 1, x_m: 40.0, y_m: 0.0, reward: 10}\n')
     out = tmp_path / 'run'
     result = subprocess.run(
-        [sys.executable, RUNNER, '--scenario', str(scenario), '--mission', str(mission),
+        [sys.executable, RUNNER, '--no-loop',
+         '--scenario', str(scenario), '--mission', str(mission),
          '--out', str(out), '--domain-id', str(ros_domain_id), '--oracle-diagnosis', '0.25',
          '--max-sim-time', '600', '--wall-timeout', '240'],
         capture_output=True, text=True, timeout=300)
@@ -83,7 +85,7 @@ def test_a_third_party_dx_command_joins_the_sync_point_in_place_of_ours(tmp_path
                            'standin_node.py')
     out = tmp_path / 'run'
     result = subprocess.run(
-        [sys.executable, RUNNER, '--mission', str(mission), '--out', str(out),
+        [sys.executable, RUNNER, '--no-loop', '--mission', str(mission), '--out', str(out),
          '--domain-id', str(ros_domain_id), '--max-sim-time', '60', '--wall-timeout', '240',
          '--dx', f'{sys.executable} {standin} --role dx'],
         capture_output=True, text=True, timeout=300)
@@ -103,7 +105,8 @@ def test_record_writes_a_bag_with_every_sample(tmp_path, ros_domain_id):
     from k11_core import bags
     out = tmp_path / 'run'
     result = subprocess.run(
-        [sys.executable, RUNNER, '--scenario', 'nominal', '--out', str(out), '--record',
+        [sys.executable, RUNNER, '--no-loop',
+         '--scenario', 'nominal', '--out', str(out), '--record',
          '--record-topics', '/k11/sensors,/k11/wheel_cmd,/k11/sensors_batch',
          '--domain-id', str(ros_domain_id), '--max-sim-time', '20', '--wall-timeout', '240'],
         capture_output=True, text=True, timeout=300)

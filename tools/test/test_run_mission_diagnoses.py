@@ -12,7 +12,7 @@ import run_mission  # noqa: E402
 
 
 def _graph(*extra):
-    args = run_mission.parse_args(['--max-sim-time', '30', *extra])
+    args = run_mission.parse_args(['--no-loop', '--max-sim-time', '30', *extra])
     scenario_file, _, _, _, _ = run_mission.validate(args)
     return run_mission.build_graph(args, scenario_file)
 
@@ -74,19 +74,49 @@ def test_the_prognoses_file_and_progress_line():
     assert 'winding_overtemp:BL none within 20000 s' in line
 
 
-def test_loop_adds_qed_the_prognoser_and_the_decision_maker():
-    args = run_mission.parse_args(['--loop', '--max-sim-time', '30'])
-    assert args.scenario == 'parasitic_load'
-    assert args.dx == [['k11_dx', 'qed_node']] and args.px == ['k11_px', 'px_node']
-    assert args.dm == ['k11_dm', 'dm_node']
+def test_the_default_is_the_loop_qed_the_prognoser_and_the_decision_maker():
+    for argv in ([], ['--loop']):
+        args = run_mission.parse_args([*argv, '--max-sim-time', '30'])
+        assert args.scenario == 'parasitic_load'
+        assert args.dx == [['k11_dx', 'qed_node']] and args.px == ['k11_px', 'px_node']
+        assert args.dm == ['k11_dm', 'dm_node']
     scenario_file, _, _, _, _ = run_mission.validate(args)
     graph, participants = run_mission.build_graph(args, scenario_file)
     assert participants == ['k11_recorder', 'k11_dx', 'k11_px', 'k11_dm']
-    assert (graph.process('k11_dm').package, graph.process('k11_dm').executable) == \
-        ('k11_dm', 'dm_node')
+    dm = graph.process('k11_dm')
+    assert (dm.package, dm.executable) == ('k11_dm', 'dm_node')
+    # the scenario's duration is the decision maker's time limit (a shorter
+    # --max-sim-time only cuts the run short)
+    assert ('time_limit_mission_s', 18000.0) in dm.parameters
     # an explicit role still wins, and the scenario can be set
-    args = run_mission.parse_args(['--loop', '--dx', 'k11_dx', 'mmae_node', '--scenario',
-                                   'nominal'])
+    args = run_mission.parse_args(['--dx', 'k11_dx', 'mmae_node', '--scenario', 'nominal'])
     assert args.dx == [['k11_dx', 'mmae_node']] and args.scenario == 'nominal'
-    assert run_mission.parse_args([]).scenario == 'nominal'
-    assert run_mission.parse_args([]).dm is None
+    assert args.dm == ['k11_dm', 'dm_node']
+    # --no-loop: the graph file's processes and the roles given, on the nominal scenario
+    bare = run_mission.parse_args(['--no-loop'])
+    assert (bare.scenario, bare.dx, bare.px, bare.dm) == ('nominal', None, None, None)
+    args = run_mission.parse_args(['--no-loop', '--dx', 'k11_dx', 'qed_node'])
+    assert (args.dx, args.px, args.dm) == ([['k11_dx', 'qed_node']], None, None)
+
+
+def test_a_command_line_decision_maker_gets_no_parameter_added():
+    args = run_mission.parse_args(['--max-sim-time', '30', '--dm',
+                                   'python3 -m my_dm --ros-args -p x:=1'])
+    scenario_file, _, _, _, _ = run_mission.validate(args)
+    graph, _ = run_mission.build_graph(args, scenario_file)
+    dm = graph.process('k11_dm')
+    assert dm.kind == 'executable' and dm.cmd == ('python3', '-m', 'my_dm', '--ros-args',
+                                                  '-p', 'x:=1')
+
+
+def test_a_fixed_control_law_reaches_the_prognoser_and_the_decision_maker():
+    args = run_mission.parse_args(['--scenario', 'motor_friction_bl', '--controller',
+                                   'proportional'])
+    scenario_file, _, _, _, _ = run_mission.validate(args)
+    graph, _ = run_mission.build_graph(args, scenario_file)
+    for label in ('k11_px', 'k11_dm'):
+        assert ('control_law', 'proportional') in graph.process(label).parameters, label
+    args = run_mission.parse_args(['--scenario', 'motor_friction_bl'])   # auto
+    scenario_file, _, _, _, _ = run_mission.validate(args)
+    graph, _ = run_mission.build_graph(args, scenario_file)
+    assert all(name != 'control_law' for name, _ in graph.process('k11_px').parameters)

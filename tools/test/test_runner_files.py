@@ -29,7 +29,8 @@ def big_mission(n):
 
 
 def run(args, timeout_s=60):
-    return subprocess.run([sys.executable, RUNNER, *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, RUNNER, '--no-loop',
+                           *args], capture_output=True, text=True,
                           timeout=timeout_s)
 
 
@@ -96,7 +97,8 @@ def _validated(tmp_path, scenario_text, *options):
     scenario.write_text(scenario_text)
     mission = tmp_path / 'm.yaml'
     mission.write_text(MISSION)
-    args = run_mission.parse_args(['--scenario', str(scenario), '--mission', str(mission),
+    args = run_mission.parse_args(['--no-loop', '--scenario', str(scenario), '--mission',
+                                   str(mission),
                                    *options])
     *_, speed = run_mission.validate(args)
     return args, speed

@@ -105,7 +105,8 @@ class Runner:
         self.stdout_path = tmp_path / f'{name}.stdout'
         self.stderr_path = tmp_path / f'{name}.stderr'
         with open(self.stdout_path, 'wb') as out, open(self.stderr_path, 'wb') as err:
-            self.proc = subprocess.Popen([PY, RUNNER, *args], stdin=subprocess.DEVNULL,
+            self.proc = subprocess.Popen([PY, RUNNER, '--no-loop',
+                                          *args], stdin=subprocess.DEVNULL,
                                          stdout=out, stderr=err, env=dict(os.environ))
         self.pid = self.proc.pid
         self.children = {}
@@ -183,7 +184,7 @@ def marker_dx(marker):
 
 
 def run(args, timeout_s=120):
-    return subprocess.run([PY, RUNNER, *args], capture_output=True, text=True,
+    return subprocess.run([PY, RUNNER, '--no-loop', *args], capture_output=True, text=True,
                           timeout=timeout_s, stdin=subprocess.DEVNULL)
 
 

@@ -17,6 +17,7 @@ ANNOTATED = (  # globs relative to the workspace root
     'tools/run_mission.py',
     'tools/k11_graph.py',
     'tools/k11_supervise.py',
+    'tools/paper.py',
     'k11_conversions/k11_conversions/*.py',
 )
 
