@@ -67,6 +67,9 @@ LOOP_CASES = (
     LoopCase('cell_voltage_bias', 'cell_voltage_bias', (), 'Cell-1 voltage bias +0.5 V at 50 s'),
 )
 
+RUN_ORDER = ('nominal', 'cell_voltage_bias', 'parasitic_load', 'friction_robust',
+             'friction_proportional')   # by wall time, longest first
+
 
 @dataclass(frozen=True)
 class Check:
@@ -191,15 +194,17 @@ def _speeds(p: Dict) -> List[float]:
     return sorted(set(p['leg_speed_m_s']))
 
 
-def _eod_prognoses(f: Dict, after_s: float) -> List[Tuple[float, int, float]]:
-    """(prediction time, plan id, median time of EOD) of each prognosis after ``after_s``
-    that predicts the battery EOD within its horizon."""
+def _eod_prognoses(f: Dict, after_s: float,
+                   event: str = 'battery_eod') -> List[Tuple[float, int, float]]:
+    """(prediction time, plan id, median time of the event) of each prognosis after
+    ``after_s`` that predicts ``event`` (or one whose name starts with it) within its
+    horizon."""
     out = []
     for p in f['prognoses']:
         if p['prediction_time_s'] <= after_s:
             continue
         for e in p['events']:
-            if e['event'] != 'battery_eod':
+            if not e['event'].startswith(event):
                 continue
             pct = dict(zip(e['percentiles'], e['rul_percentiles_s']))
             rul = pct.get(50.0, e['rul_mean_s'])
@@ -322,6 +327,17 @@ def friction_checks(f: Dict, law: str) -> List[Check]:
                   f"{_speeds(p)} m/s" for p in after) or 'no re-plan',
         'after the diagnosis, every leg at 0.3 m/s', last is not None and bool(after)
         and _speeds(last) == [0.3]))
+    def first(event: str, plan_ids: Sequence[int]) -> str:
+        hits = [e for e in _eod_prognoses(f, ONSET_S, event) if e[1] in plan_ids]
+        return (f'p50 at {hits[0][2]:.0f} s (predicted at {hits[0][0]:.0f} s)' if hits
+                else 'none within the horizon')
+    new_ids = [p['plan_id'] for p in after]
+    checks.append(Check(
+        name, 'prognoses after the diagnosis', 'over-temperature and EOD at each speed (see '
+        'the prognosis rows)', f"plan 1: over-temperature {first('winding_overtemp', [1])}, "
+        f"EOD {first('battery_eod', [1])}; the new plans: over-temperature "
+        f"{first('winding_overtemp', new_ids)}, EOD {first('battery_eod', new_ids)}",
+        'reported', None))
     over = [(e, t) for e, t in f['eol_events'] if e.startswith('winding_overtemp')]
     checks.append(Check(
         name, 'over-temperature in the run', 'none (the DM slowed down)',
@@ -395,6 +411,8 @@ PX_PAPER = {
     'friction_robust_0.3': ('battery_eod', 8897.0, ONSET_S, 'EOD 8897 s at 0.3 m/s'),
 }
 PX_TOLERANCE = 0.05
+PX_RANGE_KM = {'nominal_straight': 8.2, 'parasitic_straight': 6.9}   # REFERENCE.md 1
+STRAIGHT_SPEED_M_S = 0.5
 
 
 def px_checks(results: Sequence[Dict]) -> List[Check]:
@@ -419,11 +437,17 @@ def px_checks(results: Sequence[Dict]) -> List[Check]:
                             ours, f'within {PX_TOLERANCE:.0%}'
                             + ('; no over-temperature' if 'friction' in r['case']
                                and event == 'battery_eod' else ''), ok))
+        if r['case'] in PX_RANGE_KM and true is not None:
+            paper_km = PX_RANGE_KM[r['case']]
+            km = STRAIGHT_SPEED_M_S * true / 1000.0
+            checks.append(Check(f"prognosis: {r['case']}", 'range at 0.5 m/s',
+                                f'{paper_km:g} km', f'{km:.2f} km', f'within {PX_TOLERANCE:.0%}',
+                                abs(km - paper_km) <= PX_TOLERANCE * paper_km))
         m = r['metrics']
         first = r['first_prediction']
         if m is not None and first is not None and true is not None:
-            pred = (f"first p50 {first['t_s'] + first['rul_p50_s']:.0f} s at "
-                    f"{first['t_s']:.0f} s (true {true:.0f} s); α-λ 0.05 "
+            pred = (f"first prediction, made at {first['t_s']:.0f} s: p50 at "
+                    f"{first['t_s'] + first['rul_p50_s']:.0f} s (true {true:.0f} s); α-λ 0.05 "
                     f"{'met' if m['alpha_lambda_005'] else 'not met'}, RA "
                     f"{m['ra_at_lambda']:.3f}")
             checks.append(Check(f"prognosis: {r['case']}", 'prediction of that event',
@@ -468,6 +492,13 @@ def report_markdown(checks: Sequence[Check], facts: Dict[str, Dict], cost: Seque
                   "Timing diagram (like the paper's Figs. 10, 12, 13) and mission picture:",
                   '', f'![{name} timeline]({name}/timeline.png)', '',
                   f'![{name} mission]({name}/mission.png)', '']
+    lines += ["## The second diagnoser (the paper's HyDE)", '',
+              'HyDE detected at 50.05 s (parasitic load), 50.2 s (friction) and 50.1 s (bias). '
+              'Our second diagnoser, MMAE (a bank of model-based filters), is compared with QED, '
+              'the oracle and the CUSUM floor on the same three scenarios, with the DXC '
+              'metrics, in [the scorecard](../../k11_dx/docs/scorecard_paper/scorecard.md) '
+              '(`./k11 dx-score --set paper`); `./k11 mission --dx k11_dx mmae_node` puts it in '
+              'the loop in place of QED.', '']
     if px:
         lines += ['## Prognosis (Fig. 8 and each speed)', '',
                   "From `tools/px_paper.py` (in process, every 20 Hz sample, the oracle's "
@@ -538,10 +569,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     cases = [c for c in LOOP_CASES if not a.only or c.name in a.only]
     run_dirs = {c.name: os.path.join(out, c.name) for c in cases}
     print(f'paper: {len(cases)} loop runs, {a.jobs} at a time, into {out}', flush=True)
+    # The longest runs first (whole missions), so that two at a time end together.
+    by_length = sorted(enumerate(cases), key=lambda kc: RUN_ORDER.index(kc[1].name))
     with ThreadPoolExecutor(max_workers=a.jobs) as pool:
-        runs = list(pool.map(lambda kc: run_loop_case(kc[1], run_dirs[kc[1].name],
-                                                      a.domain_id + kc[0], a.wall_timeout),
-                             enumerate(cases)))
+        done = dict(pool.map(lambda kc: (kc[1].name, run_loop_case(
+            kc[1], run_dirs[kc[1].name], a.domain_id + kc[0], a.wall_timeout)), by_length))
+    runs = [done[c.name] for c in cases]
     failed = [r for r in runs if r['exit_code'] != 0]
     for r in runs:
         print(f"paper: loop {r['name']}: exit {r['exit_code']}, {r['wall_s']:.0f} s wall",
@@ -562,10 +595,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             failed.append({'name': tool, 'exit_code': result.returncode,
                            'stderr': result.stderr[-2000:]})
     facts, checks = {}, []
-    for c in cases:
+    for c, r in zip(cases, runs):
         if os.path.exists(os.path.join(run_dirs[c.name], 'run.npz')):
             facts[c.name] = run_facts(run_dirs[c.name])
             checks += LOOP_CHECKS[c.name](facts[c.name])
+        if r['exit_code'] != 0:
+            checks.append(Check(c.name, 'the run', 'runs to its end', f"exit {r['exit_code']}: "
+                                + ' '.join(r['stderr'].split())[-300:], 'exit code 0', False))
     px_results = os.path.join(out, 'prognosis', 'results.json')
     if not a.no_px and os.path.exists(px_results):
         with open(px_results, encoding='utf-8') as fh:

@@ -485,6 +485,8 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
         WaypointList,
     )
 
+    rewards = {w.id: w.reward for w in mission.waypoints}
+
     class Runner:
         """Collects what the run did from the graph; decides at block boundaries when it ends."""
 
@@ -509,6 +511,7 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
             self.diagnosis_status = {}
             self.prognoses = []  # [record dict] in the order received
             self.plans = []      # every /k11/plan received: [record dict], in order
+            self.events = []     # (t_s, n, progress line) not printed yet
             self.sync = SyncParticipant(node, RECORDER, self.INPUTS, self.on_block,
                                         ready=self.matched)
             quiet = quiet_subscription()
@@ -560,8 +563,13 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
 
         def on_progress(self, msg: MissionProgress) -> None:
             self.progress = msg
-            self.reached = list(zip((int(i) for i in msg.reached_ids),
-                                    (float(t) for t in msg.reached_times_s)))
+            reached = list(zip((int(i) for i in msg.reached_ids),
+                               (float(t) for t in msg.reached_times_s)))
+            if not args.quiet:
+                for wp_id, t_s in reached[len(self.reached):]:
+                    self.event(t_s, waypoint_line(wp_id, t_s, rewards.get(wp_id), len(reached),
+                                                  int(msg.plan_id)))
+            self.reached = reached
             self.sync.received(topics.MISSION_PROGRESS)
 
         def on_diagnosis(self, msg: Diagnosis) -> None:
@@ -572,7 +580,7 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
                 self.diagnosis_status[record['diagnoser']] = record['status']
                 if not args.quiet and record['status'] != previous and (
                         previous is not None or record['status'] != Diagnosis.STATUS_NOMINAL):
-                    print(diagnosis_line(record), flush=True)
+                    self.event(record['stamp_s'], diagnosis_line(record))
             finally:
                 self.sync.received(topics.DIAGNOSIS)
 
@@ -581,7 +589,7 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
                 record = prognosis_record(msg)
                 self.prognoses.append(record)
                 if not args.quiet:
-                    print(prognosis_line(record), flush=True)
+                    self.event(record['prediction_time_s'], prognosis_line(record))
             finally:
                 self.sync.received(topics.PROGNOSIS)
 
@@ -601,7 +609,7 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
                           'predicted_duration_s': number(msg.predicted_duration_s)}
                 self.plans.append(record)
                 if not args.quiet and args.dm is not None:
-                    print(plan_line(record), flush=True)
+                    self.event(record['stamp_s'], plan_line(record))
             finally:
                 self.sync.received(topics.PLAN)
 
@@ -609,6 +617,9 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
             self.truth = msg
             self.eol_events = [(e.event, e.time_s, e.detail) for e in msg.eol_events]
             for f in msg.active_faults:
+                if f.fault_id not in self.faults and not args.quiet:
+                    self.event(f.onset_time_s, fault_line(f.fault_id, f.final_magnitude,
+                                                          f.onset_time_s))
                 self.faults[f.fault_id] = (f.fault_id, f.final_magnitude, f.onset_time_s)
             t_s = time_to_seconds(msg.header.stamp)
             if self.row_gate.due(t_s):
@@ -623,8 +634,20 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
             self.acks[msg.participant] = int(msg.index)
 
         # -- the sync point -----------------------------------------------------
+        def event(self, t_s: float, line: str) -> None:
+            """A progress line of an event at t_s; printed in time order once its block is
+            in (the messages of one block arrive in any order)."""
+            self.events.append((t_s if math.isfinite(t_s) else 0.0, len(self.events), line))
+
+        def flush_events(self, until_s: float = math.inf) -> None:
+            due = sorted(e for e in self.events if e[0] <= until_s + 1e-9)
+            self.events = [e for e in self.events if e[0] > until_s + 1e-9]
+            for _, _, line in due:
+                print(line, flush=True)
+
         def on_block(self, index: int, end_s: float) -> bool:
             """Every message of blocks <= index is in: decide whether the run ends."""
+            self.flush_events(end_s)
             # The sync glue may hand the block over before on_sync_block has run for it.
             self.block_index = max(self.block_index, index)
             self.block_end_s = max(self.block_end_s, end_s)
@@ -733,6 +756,27 @@ def diagnosis_line(record: Dict[str, Any]) -> str:
     return (f"  t={record['stamp_s']:8.2f} s  dx {record['diagnoser'] or '(unnamed)'}: {name}"
             + (f"  {', '.join(parts)}" if parts else '')
             + (f' and {more} more' if more > 0 else ''))
+
+
+def executed_plan(last_plan_ids: Sequence[int], reached: Sequence[Tuple[int, float]]
+                  ) -> List[int]:
+    """The plan the run executed: the waypoints reached before the last plan (a decision
+    maker plans the goals left), then the last plan's."""
+    last = [int(i) for i in last_plan_ids]
+    return [int(i) for i, _ in reached if int(i) not in last] + last
+
+
+def fault_line(fault_id: str, magnitude: float, onset_s: float) -> str:
+    """A progress line for a fault the simulator has injected (its onset time)."""
+    return f'  t={onset_s:8.2f} s  fault injected: {fault_id} {magnitude:g}'
+
+
+def waypoint_line(wp_id: int, t_s: float, reward: Optional[float], n_reached: int,
+                  plan_id: int) -> str:
+    """A progress line for a waypoint reached."""
+    return (f'  t={t_s:8.2f} s  waypoint {wp_id} reached'
+            + (f' (reward {reward:g})' if reward is not None else '')
+            + f', {n_reached} so far, plan {plan_id}')
 
 
 def plan_line(record: Dict[str, Any]) -> str:
@@ -919,9 +963,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 last_print = wall
                 soc = 100 * float(np.mean(truth.cell_soc))
                 tt = time_of(truth)
+                planned = (len(executed_plan(runner.plans[-1]['ids'], runner.reached))
+                           if args.dm is not None and runner.plans else len(order))
                 print(f'  t={tt:8.0f} s ({tt / max(wall, 1e-9):5.0f}x)  pos=({truth.x_m:7.1f},'
                       f'{truth.y_m:7.1f}) m  SOC {soc:5.1f} %  reached {len(runner.reached)}/'
-                      f'{len(order)}  next w{progress.current_waypoint_id if progress else "?"}',
+                      f'{planned}  next w{progress.current_waypoint_id if progress else "?"}',
                       flush=True)
     except KeyboardInterrupt:
         end_reason, exit_code = 'interrupted (SIGINT)', 130
@@ -939,6 +985,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     wall_time_s = time.monotonic() - wall_start
     if exit_code != EXIT_OK:
         print(f'run_mission: {end_reason}; logs in {log_dir}', file=sys.stderr)
+    runner.flush_events()
     return save_results(args, out, scenario, mission, order, speed, runner, graph, participants,
                         end_reason, exit_code, wall_time_s, cpu, peak_mb)
 
@@ -968,8 +1015,8 @@ def save_results(args: argparse.Namespace, out: str, scenario: Scenario, mission
     record = RunRecord(
         scenario=scenario.name, controller=args.controller,
         waypoints=[(w.id, w.x_m, w.y_m, float(w.reward)) for w in mission.waypoints],
-        plan=list(runner.plans[-1]['ids'] if args.dm is not None and runner.plans
-                  else order), cruise_speed_m_s=speed,
+        plan=executed_plan(runner.plans[-1]['ids'], runner.reached)
+        if args.dm is not None and runner.plans else list(order), cruise_speed_m_s=speed,
         samples=runner.samples(),
         reached=runner.reached, eol_events=runner.eol_events,
         faults=list(runner.faults.values()), end_reason=end_reason,

@@ -169,6 +169,25 @@ def sensors_batch_msg(readings: Sequence[SensorReading],
     return msg
 
 
+def batch_bus_power(msg: SensorsBatch) -> Tuple[np.ndarray, np.ndarray]:
+    """SensorsBatch -> (stamps, s; battery power, W: bus current times the mean of the two
+    strings' cell-voltage sums), per sample, without building the readings. Raises
+    ValueError naming the field when an array's length does not match ``count``."""
+    n = int(msg.count)
+    stamps = np.asarray(msg.stamp_s, dtype=float)
+    current = np.asarray(msg.bus_current_a, dtype=float)
+    cells = np.asarray(msg.cell_voltage_v, dtype=float)
+    width = ARRAY_FIELDS['cell_voltage_v']
+    for name, values, need in (('stamp_s', stamps, n), ('bus_current_a', current, n),
+                               ('cell_voltage_v', cells, n * width)):
+        if values.size != need:
+            raise ValueError(f'SensorsBatch.{name}: {values.size} values for count {n} '
+                             f'(expected {need})')
+    cells = cells.reshape(n, width)
+    half = width // 2
+    return stamps, current * 0.5 * (cells[:, :half].sum(axis=1) + cells[:, half:].sum(axis=1))
+
+
 def batch_msg_to_readings(msg: SensorsBatch) -> Tuple[List[SensorReading], np.ndarray]:
     """SensorsBatch -> (list of SensorReading, n x 4 array of wheel commands).
 

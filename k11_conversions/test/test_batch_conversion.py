@@ -4,7 +4,12 @@ import math
 import numpy as np
 import pytest
 
-from k11_conversions.convert import batch_msg_to_readings, sensors_batch_msg, time_to_seconds
+from k11_conversions.convert import (
+    batch_bus_power,
+    batch_msg_to_readings,
+    sensors_batch_msg,
+    time_to_seconds,
+)
 from k11_core.rover import Simulator
 from k11_core.types import ARRAY_FIELDS, SCALAR_FIELDS
 
@@ -57,3 +62,18 @@ def test_a_field_of_the_wrong_length_is_refused_naming_it():
     msg.count = 6
     with pytest.raises(ValueError, match='count 6'):
         batch_msg_to_readings(msg)
+
+
+def test_bus_power_of_a_batch_is_that_of_its_readings():
+    readings, commands = _readings()
+    readings[5].bus_current_a = math.nan           # a missing channel stays missing
+    stamps, power = batch_bus_power(sensors_batch_msg(readings, commands))
+    assert list(stamps) == [r.stamp_s for r in readings]
+    for r, p in zip(readings, power):
+        v = np.asarray(r.cell_voltage_v)
+        expected = r.bus_current_a * 0.5 * (v[:12].sum() + v[12:].sum())
+        assert (math.isnan(p) and math.isnan(expected)) or p == pytest.approx(expected, rel=1e-12)
+    bad = sensors_batch_msg(readings, commands)
+    bad.cell_voltage_v = bad.cell_voltage_v[:-1]
+    with pytest.raises(ValueError, match='cell_voltage_v'):
+        batch_bus_power(bad)

@@ -261,10 +261,16 @@ class DecisionCore:
         """Integrate the battery power (bus current x bus voltage, the mean of the two
         strings' cell-voltage sums) over the samples' stamps: the energy drawn so far.
         A sample with a NaN channel adds nothing (the next one spans the gap)."""
-        for r in readings:
-            t = float(r.stamp_s)
-            v = np.asarray(r.cell_voltage_v, dtype=float)
-            p_w = float(r.bus_current_a) * 0.5 * (float(np.sum(v[:12])) + float(np.sum(v[12:])))
+        self.on_power([float(r.stamp_s) for r in readings],
+                      [float(r.bus_current_a) * 0.5 * (float(np.sum(r.cell_voltage_v[:12]))
+                                                       + float(np.sum(r.cell_voltage_v[12:])))
+                       for r in readings])
+
+    def on_power(self, stamps_s: Sequence[float], power_w: Sequence[float]) -> None:
+        """``on_readings`` from the samples' battery power, W, at their stamps, s (what the
+        node takes from a sensors batch without building each reading)."""
+        for t, p_w in zip(stamps_s, power_w):
+            t, p_w = float(t), float(p_w)
             if math.isfinite(self._last_sample_s) and t > self._last_sample_s \
                     and math.isfinite(p_w):
                 self.energy_used_j += p_w * (t - self._last_sample_s)

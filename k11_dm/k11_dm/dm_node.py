@@ -24,7 +24,7 @@ from rclpy.node import Node
 
 from k11_conversions import topics
 from k11_conversions.convert import (
-    batch_msg_to_readings,
+    batch_bus_power,
     odometry_pose,
     seconds_to_time,
     time_to_seconds,
@@ -177,12 +177,12 @@ class DmNode(Node):
 
     def _on_batch(self, msg: SensorsBatch) -> None:
         try:
-            readings, _ = batch_msg_to_readings(msg)
+            stamps_s, power_w = batch_bus_power(msg)
         except ValueError as exc:
             self.refused += 1
             self.get_logger().error(f'sensors batch refused: {exc}')
         else:
-            self.core.on_readings(readings)
+            self.core.on_power(stamps_s, power_w)
         self.sync.received(topics.SENSORS_BATCH)
 
     # -- planning -----------------------------------------------------------------

@@ -175,3 +175,12 @@ def test_a_fixed_proportional_law_costs_friction_with_that_law():
     assert plans[''].reward > plans['proportional'].reward
     with pytest.raises(ValueError, match='control_law'):
         DmConfig(control_law='pid')
+
+
+def test_the_energy_drawn_is_the_integral_of_the_battery_power():
+    c = DecisionCore()
+    c.on_power([0.0, 0.05, 0.10, 0.15], [100.0, 100.0, float('nan'), 200.0])
+    # left-point sums from the first stamp; the NaN sample adds nothing
+    assert c.energy_used_j == pytest.approx(100.0 * 0.05 + 200.0 * 0.05)
+    c.on_power([0.15, 0.20], [50.0, 50.0])            # a repeated stamp adds nothing
+    assert c.energy_used_j == pytest.approx(15.0 + 2.5)

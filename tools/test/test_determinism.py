@@ -57,3 +57,29 @@ def test_the_same_run_twice_gives_the_same_record_bit_for_bit(tmp_path, ros_doma
     assert record.column('v_m_s')[2] > 0.1
     lc_log = (first / 'logs' / 'sim_lc.log').read_text()
     assert "friction diagnosis {'BL': 10.0}" in lc_log, 'the diagnosis must have steered the LC'
+
+
+def test_the_whole_loop_twice_gives_the_same_records_bit_for_bit(tmp_path, ros_domain_id):
+    """The runner's default graph (QED, the prognoser and the decision maker, each a process)
+    on the parasitic-load scenario through the diagnosis and the re-plan: every record of
+    the run (truth, diagnoses, prognoses, plans) is the same, once beside a CPU hog."""
+    def run(name):
+        out = tmp_path / name
+        result = subprocess.run(
+            [sys.executable, RUNNER, '--max-sim-time', '100', '--out', str(out),
+             '--domain-id', str(ros_domain_id), '--wall-timeout', '240', '--quiet'],
+            capture_output=True, text=True, timeout=300)
+        assert result.returncode == 0, result.stdout + result.stderr
+        return out
+    first = run('a')
+    hog = subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+    try:
+        second = run('b')
+    finally:
+        hog.kill()
+        hog.wait()
+    for name in ('run.npz', 'diagnoses.jsonl', 'prognoses.jsonl', 'plans.jsonl'):
+        assert filecmp.cmp(first / name, second / name, shallow=False), f'{name} differs'
+    plans = (first / 'plans.jsonl').read_text().splitlines()
+    assert len(plans) == 2 and '"plan_id": 2' in plans[1], 'the run must include the re-plan'
+    assert (first / 'prognoses.jsonl').read_text().count('\n') >= 3

@@ -41,3 +41,9 @@ def test_detection_replan_and_waypoints_through_every_node(tmp_path, ros_domain_
     assert 'reached:      [1]' in summary, summary
     assert 'plan:         [1, 6, 3, 5, 2, 8, 10, 7]' in summary
     assert (out / 'timeline.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    # the progress lines name every event as it happens, in the order of the run
+    events = ['fault injected: parasitic_load 0.1', 'dx qed: DETECTED', 'dx qed: IDENTIFIED',
+              'plan 2 (k11_dm/exact: diagnosis changed', 'px k11_px/ukf (plan 2)',
+              'waypoint 1 reached (reward 40)']
+    where = [result.stdout.find(e) for e in events]
+    assert all(k >= 0 for k in where) and where == sorted(where), (where, result.stdout[-3000:])

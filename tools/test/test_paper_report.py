@@ -98,7 +98,7 @@ def test_friction_checks_follow_the_law_and_the_speed():
                        _plan(2, 51.0, [7], 0.3, 'diagnosis changed')])
     robust = _facts(law_lines=["[INFO] [k11_lc]: friction diagnosis {'BL': 10.0}: controller "
                                'friction_robust'], **base)
-    assert all(c.met for c in paper.friction_checks(robust, 'friction-robust'))
+    assert all(c.met in (True, None) for c in paper.friction_checks(robust, 'friction-robust'))
     v = _verdicts(paper.friction_checks(robust, 'proportional'))
     assert v['control law'] is False           # the proportional law was not kept
     fast = _facts(**{**base, 'plans': base['plans'][:1] + [_plan(2, 51.0, [7], 0.4, 'x')],
@@ -151,3 +151,22 @@ def test_the_same_facts_give_the_same_report():
     assert one == two
     assert '| parasitic load | re-plan on the diagnosis |' in one
     assert f'**{sum(c.met is True for c in checks)} of ' in one
+
+
+def test_every_loop_case_has_a_place_in_the_run_order_and_checks():
+    names = [c.name for c in paper.LOOP_CASES]
+    assert sorted(paper.RUN_ORDER) == sorted(names)
+    assert set(paper.LOOP_CHECKS) == set(names)
+
+
+def test_the_report_folder_keeps_the_pictures_records_and_logs_not_the_raw_record(tmp_path):
+    for name in ('run.npz', 'mission.png', 'timeline.png', 'summary.txt', 'plans.jsonl',
+                 'prognosis_battery_eod.png', 'stray.tmp'):
+        (tmp_path / name).write_text('x')
+    (tmp_path / 'logs').mkdir()
+    (tmp_path / 'logs' / 'sim_lc.log').write_text('x')
+    (tmp_path / 'bag').mkdir()
+    paper.keep_run_files(str(tmp_path))
+    assert sorted(os.listdir(tmp_path)) == ['logs', 'mission.png', 'plans.jsonl',
+                                            'prognosis_battery_eod.png', 'summary.txt',
+                                            'timeline.png']

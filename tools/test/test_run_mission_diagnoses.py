@@ -120,3 +120,18 @@ def test_a_fixed_control_law_reaches_the_prognoser_and_the_decision_maker():
     scenario_file, _, _, _, _ = run_mission.validate(args)
     graph, _ = run_mission.build_graph(args, scenario_file)
     assert all(name != 'control_law' for name, _ in graph.process('k11_px').parameters)
+
+
+def test_fault_and_waypoint_progress_lines():
+    assert run_mission.fault_line('parasitic_load', 0.1, 50.0) == \
+        '  t=   50.00 s  fault injected: parasitic_load 0.1'
+    assert run_mission.waypoint_line(6, 1829.05, 40.0, 2, 2) == \
+        '  t= 1829.05 s  waypoint 6 reached (reward 40), 2 so far, plan 2'
+    assert 'reward' not in run_mission.waypoint_line(99, 1.0, None, 1, 1)
+
+
+def test_the_executed_plan_is_what_was_reached_then_the_last_plan():
+    reached = [(1, 10.0), (4, 20.0), (6, 30.0)]
+    assert run_mission.executed_plan([7], reached) == [1, 4, 6, 7]
+    assert run_mission.executed_plan([1, 6, 3], [(1, 10.0)]) == [1, 6, 3]
+    assert run_mission.executed_plan([], reached) == [1, 4, 6]
