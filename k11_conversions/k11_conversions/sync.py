@@ -9,7 +9,19 @@ and the topic map).
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING, Any, Callable, Iterable, List, Mapping, Optional, Tuple
+from collections import deque
+from typing import (
+    TYPE_CHECKING,
+    Any,
+    Callable,
+    Deque,
+    Dict,
+    Iterable,
+    List,
+    Mapping,
+    Optional,
+    Tuple,
+)
 
 from rclpy.clock import Clock, ClockType
 
@@ -45,6 +57,13 @@ class SyncParticipant:
     run without acknowledging). ``ready()`` gates block 0 (say, until the
     node's inputs are matched). ``warn_after_s``: wall time after which a
     pending block that still lacks messages is logged, naming the topics.
+
+    ``received(topic, apply)`` holds ``apply`` (what the message does to the node) until
+    the block its message belongs to is handled: a peer that handles a block sooner may
+    publish messages of the next block before this node has handled the current one,
+    and acting on them at once would make the record depend on timing. Held messages
+    are applied in order, topic by topic (sorted), just before ``on_block``; before the
+    first SyncBlock (or without a sync point) they apply at once.
     """
 
     def __init__(self, node: Node, name: str, input_topics: Iterable[str],
@@ -60,6 +79,8 @@ class SyncParticipant:
         self._warn_after_s = warn_after_s
         self._pending_since = None
         self._warned_at = None
+        self._held: Dict[str, Deque[Callable[[], None]]] = {}
+        self._applied: Dict[str, int] = {}
         self.period_s = None
         self.last_block_participants = ()
         self._pub_ack = node.create_publisher(SyncAck, topics.SYNC_ACK, topics.SYNC_QOS,
@@ -70,10 +91,27 @@ class SyncParticipant:
                                         clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # -- the node calls these --------------------------------------------------
-    def received(self, topic: str) -> None:
+    def received(self, topic: str, apply: Optional[Callable[[], None]] = None) -> None:
+        if apply is not None:
+            if self.period_s is None:        # no sync point (yet): no block to wait for
+                self._applied[topic] = self._applied.get(topic, 0) + 1
+                apply()
+            else:
+                self._held.setdefault(topic, deque()).append(apply)
         self.gate.on_message(topic)
         if self.gate.pending_index is not None:
             self._try()
+
+    def _release(self, required: Mapping[str, int]) -> None:
+        """Apply the held messages the handled block covers (all, for a topic it does not
+        count)."""
+        for topic in sorted(self._held):
+            queue = self._held[topic]
+            n = len(queue) if topic not in required else \
+                max(0, required[topic] - self._applied.get(topic, 0))
+            for _ in range(min(n, len(queue))):
+                self._applied[topic] = self._applied.get(topic, 0) + 1
+                queue.popleft()()
 
     def publish(self, publisher: Publisher, msg: Any, topic: Optional[str] = None) -> None:
         publisher.publish(msg)
@@ -104,7 +142,9 @@ class SyncParticipant:
                 self.node.get_logger().warning(
                     f'sync block {gate.pending_index}: still waiting ({what})')
             return
+        required = gate.required()
         index, end_s = gate.take()
+        self._release(required)
         if self._on_block(index, end_s) is False:
             return
         self.ack(index, end_s)

@@ -312,7 +312,8 @@ class DecisionCore:
         return Problem(left, budget, self.pose, tuple(cfg.speeds_m_s), model)
 
     def replan(self, t_s: float) -> Decision:
-        trigger = '; '.join(dict.fromkeys(self.pending)) or 'requested'
+        # sorted: the triggers of one block arrive in any order (the record must not)
+        trigger = '; '.join(sorted(set(self.pending))) or 'requested'
         self.pending = []
         cfg = self.config
         problem = self.problem(t_s)

@@ -151,21 +151,28 @@ class DmNode(Node):
             self._replan(0.0)       # the first plan, before the first sync block
         self.sync.received(topics.MISSION_GOALS)
 
+    # The peers' messages (diagnoses, prognoses) are held until the block they belong to
+    # is handled (SyncParticipant.received): a peer may publish the next block's before
+    # this node has planned on the current one.
     def _on_diagnosis(self, msg: Diagnosis) -> None:
+        self.sync.received(topics.DIAGNOSIS, lambda: self._apply_diagnosis(msg))
+
+    def _apply_diagnosis(self, msg: Diagnosis) -> None:
         line = self.core.on_diagnosis(msg.diagnoser, int(msg.status), list(msg.candidates),
                                       time_to_seconds(msg.header.stamp))
         if 'no change' not in line:
             self.get_logger().info(line)
-        self.sync.received(topics.DIAGNOSIS)
 
     def _on_prognosis(self, msg: Prognosis) -> None:
+        self.sync.received(topics.PROGNOSIS, lambda: self._apply_prognosis(msg))
+
+    def _apply_prognosis(self, msg: Prognosis) -> None:
         medians = []
         for e in msg.events:
             pct = dict(zip(e.percentiles, e.rul_percentiles_s))
             rul = pct.get(50.0, e.rul_mean_s)
             medians.append(time_to_seconds(msg.prediction_time) + rul)
         self.core.on_prognosis(time_to_seconds(msg.prediction_time), msg.plan_id, medians)
-        self.sync.received(topics.PROGNOSIS)
 
     def _on_progress(self, msg: MissionProgress) -> None:
         self.core.on_progress(msg.plan_id, list(msg.reached_ids))

@@ -217,14 +217,22 @@ class PxNode(Node):
             self.core.update(self._pending[1], command)
             self._pending = None
 
+    # A diagnosis sets the estimator's priors from its state and a plan the future use:
+    # both are held until the block they belong to is handled (SyncParticipant.received),
+    # so that they meet the same state whatever the order in which messages arrive.
     def _on_diagnosis(self, msg: Diagnosis) -> None:
+        self.sync.received(topics.DIAGNOSIS, lambda: self._apply_diagnosis(msg))
+
+    def _apply_diagnosis(self, msg: Diagnosis) -> None:
         line = self.core.on_diagnosis(msg.diagnoser, int(msg.status), list(msg.candidates),
                                       time_to_seconds(msg.header.stamp))
         if not line.endswith('no change'):
             self.get_logger().info(line)
-        self.sync.received(topics.DIAGNOSIS)
 
     def _on_plan(self, msg: WaypointList) -> None:
+        self.sync.received(topics.PLAN, lambda: self._apply_plan(msg))
+
+    def _apply_plan(self, msg: WaypointList) -> None:
         plan, why = msg_to_plan(msg)
         if plan is None:
             self.refused += 1
@@ -233,7 +241,6 @@ class PxNode(Node):
             self.get_logger().info(self.core.on_plan(
                 msg.plan_id, [w.id for w in plan], [(w.x_m, w.y_m) for w in plan],
                 [w.speed_m_s for w in plan]))
-        self.sync.received(topics.PLAN)
 
     def _on_progress(self, msg: MissionProgress) -> None:
         self.core.on_progress(msg.plan_id, list(msg.reached_ids))

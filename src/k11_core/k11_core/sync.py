@@ -166,6 +166,10 @@ class ParticipantGate:
     def ready(self) -> bool:
         return self.pending_index is not None and not self.lacking()
 
+    def required(self) -> Dict[str, int]:
+        """topic -> how many of its messages (from the start) the pending block covers."""
+        return dict(self._required)
+
     def take(self) -> Tuple[int, float]:
         """Mark the pending block handled; returns (index, end_s)."""
         if self.pending_index is None:

@@ -74,3 +74,15 @@ def test_counters_and_block_ends():
     assert p.get('/a') == 3, 'counts() is a copy'
     assert merge_counts({'/a': 1}, {'/a': 2, '/b': 1}) == {'/a': 3, '/b': 1}
     assert block_end_s(3, 0.1) == 0.3 and block_end_s(0, 1.0) == 0.0
+
+
+def test_gate_says_how_many_messages_of_each_topic_the_block_covers():
+    gate = ParticipantGate(('/a', '/b'))
+    assert gate.required() == {}
+    gate.on_block(0, 1.0, {'/a': 2, '/b': 0, '/other': 5})
+    assert gate.required() == {'/a': 2, '/b': 0}      # only the subscribed topics
+    for _ in range(3):                                # one more than block 0 covers
+        gate.on_message('/a')
+    assert gate.ready() and gate.required() == {'/a': 2, '/b': 0}
+    gate.take()
+    assert gate.required() == {}
