@@ -635,8 +635,8 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
 
         # -- the sync point -----------------------------------------------------
         def event(self, t_s: float, line: str) -> None:
-            """A progress line of an event at t_s; printed in time order once its block is
-            in (the messages of one block arrive in any order)."""
+            """A progress line of an event at t_s; printed in time order once every message
+            that could come before it is in (they arrive in any order)."""
             self.events.append((t_s if math.isfinite(t_s) else 0.0, len(self.events), line))
 
         def flush_events(self, until_s: float = math.inf) -> None:
@@ -647,7 +647,9 @@ def make_runner_node(args: argparse.Namespace, mission: Mission, order: Sequence
 
         def on_block(self, index: int, end_s: float) -> bool:
             """Every message of blocks <= index is in: decide whether the run ends."""
-            self.flush_events(end_s)
+            # A peer's output made from block k (stamped up to its end) is counted in block
+            # k + 1: every event up to the previous block's end is in now.
+            self.flush_events(end_s - (self.sync.period_s or RECORD_PERIOD_S))
             # The sync glue may hand the block over before on_sync_block has run for it.
             self.block_index = max(self.block_index, index)
             self.block_end_s = max(self.block_end_s, end_s)

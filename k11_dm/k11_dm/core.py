@@ -59,8 +59,9 @@ class DmConfig:
     rule: str = DEFAULT_RULE
     """How the chosen plan is picked from the Pareto set (default: most reward, then
     least energy)."""
-    time_limit_s: float = 2.0
-    """s, wall-time bound of one solve."""
+    time_limit_s: float = 30.0
+    """s, wall-time bound of one solve (one it stops is the best found, which depends on
+    the machine's load: the bound is a safety net, not a setting of the result)."""
     seed: int = 0
     """Seed of the stochastic solvers (pc)."""
     speeds_m_s: Tuple[float, ...] = DEFAULT_SPEEDS_M_S

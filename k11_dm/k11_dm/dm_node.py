@@ -6,7 +6,10 @@ with it) and re-planned at a sync block boundary when the core says one is due (
 reached waypoint, a changed diagnosis, a prognosis that the plan violates a
 constraint); a re-plan that the hysteresis rejects is logged and nothing is published.
 The solver runs in the block handler, bounded by ``time_limit_s`` (the first plan also
-calibrates the cost model, about 3 s): deterministic, since the graph waits for the ack.
+calibrates the cost model; with the mission's time limit it takes 4-8 s of wall time on
+a loaded 2-core machine): deterministic, since the graph waits for the ack, as long as
+no solve reaches that bound (30 s by default; at 2 s the first plan was cut short under
+load and two runs differed).
 
 Inputs: /k11/mission_goals, /k11/diagnosis, /k11/prognosis, /k11/mission_progress,
 /k11/std/odom (the estimated pose), /k11/sensors_batch (the battery energy drawn).
@@ -49,7 +52,8 @@ PARAMETERS = (
           'cpsat, dp, exhaustive, routing', choices=SOLVERS),
     Param('rule', 'max_reward_min_energy', 'How the plan is chosen from the Pareto set',
           choices=tuple(sorted(RULES))),
-    Param('time_limit_s', 2.0, 'Wall-time bound of one solve, s', (0.01, 600.0)),
+    Param('time_limit_s', 30.0, 'Wall-time bound of one solve, s (a solve it stops is the '
+          'best found, not the proven optimum, and depends on the load)', (0.01, 600.0)),
     Param('seed', 0, 'Seed of the stochastic solvers', (0, 2 ** 31 - 1)),
     Param('speeds_m_s', [0.3, 0.4, 0.5], 'Speed levels a leg may take, m/s'),
     Param('energy_margin', 0.05, 'Share of the energy budget kept in reserve', (0.0, 0.9)),
