@@ -103,7 +103,8 @@ def throughput(n: int, tmp: str) -> Dict[str, float]:
 
 def mission(args: argparse.Namespace, out: str, sim_s: float, extra: List[str],
             domain: int) -> Dict[str, float]:
-    cmd = [sys.executable, os.path.join(ROOT, 'tools', 'run_mission.py'), '--scenario', 'nominal',
+    cmd = [sys.executable, os.path.join(ROOT, 'tools', 'run_mission.py'), '--no-loop',
+           '--scenario', 'nominal',
            '--max-sim-time', repr(float(sim_s)), '--out', out, '--force', '--quiet',
            '--domain-id', str(domain), *extra]
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')

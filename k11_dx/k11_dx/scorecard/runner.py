@@ -71,8 +71,10 @@ def build_command(scenario_file: str, out: str, diagnosers: Sequence[Diagnoser],
                   oracle_delay_s: Optional[float], domain_id: int,
                   max_sim_time_s: Optional[float] = None, wall_timeout_s: float = 1800.0,
                   extra: Sequence[str] = ()) -> List[str]:
+    # --no-loop: the diagnosers under test only (no prognoser or decision maker re-planning
+    # the drive), the runner's fixed tour at the scenario's speed, as the paper scores DX.
     cmd = [sys.executable, os.path.join(workspace_root(), 'tools', 'run_mission.py'),
-           '--scenario', scenario_file, '--out', out, '--force', '--quiet',
+           '--no-loop', '--scenario', scenario_file, '--out', out, '--force', '--quiet',
            '--domain-id', str(domain_id), '--wall-timeout', repr(float(wall_timeout_s))]
     if max_sim_time_s is not None:
         cmd += ['--max-sim-time', repr(float(max_sim_time_s))]
