@@ -138,10 +138,16 @@ def run_facts(run_dir: str) -> Dict[str, Any]:
     }
 
 
-def keep_run_files(run_dir: str) -> None:
-    """Drop from a run folder what the report does not need (logs, the raw record)."""
+def keep_run_files(run_dir: str, root: str = ROOT) -> None:
+    """Drop from a run folder what the report does not need (the raw record); the kept
+    text files name paths relative to the checkout (``root``), not this machine's."""
     for entry in os.listdir(run_dir):
         path = os.path.join(run_dir, entry)
+        if entry in ('graph.launch.yaml', 'run_info.json'):
+            with open(path, encoding='utf-8') as fh:
+                text = fh.read()
+            with open(path, 'w', encoding='utf-8') as fh:
+                fh.write(text.replace(root.rstrip('/') + '/', ''))
         if entry in KEPT_FILES or (entry.startswith('prognosis_') and entry.endswith('.png')):
             continue
         if os.path.isdir(path):

@@ -166,7 +166,9 @@ def test_the_report_folder_keeps_the_pictures_records_and_logs_not_the_raw_recor
     (tmp_path / 'logs').mkdir()
     (tmp_path / 'logs' / 'sim_lc.log').write_text('x')
     (tmp_path / 'bag').mkdir()
-    paper.keep_run_files(str(tmp_path))
+    (tmp_path / 'run_info.json').write_text('{"command": ["/checkout/tools/run_mission.py"]}')
+    paper.keep_run_files(str(tmp_path), root='/checkout')
+    assert (tmp_path / 'run_info.json').read_text() == '{"command": ["tools/run_mission.py"]}'
     assert sorted(os.listdir(tmp_path)) == ['logs', 'mission.png', 'plans.jsonl',
-                                            'prognosis_battery_eod.png', 'summary.txt',
-                                            'timeline.png']
+                                            'prognosis_battery_eod.png', 'run_info.json',
+                                            'summary.txt', 'timeline.png']

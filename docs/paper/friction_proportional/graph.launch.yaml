@@ -1,9 +1,9 @@
 # K11 node graph in the ROS 2 YAML launch format (ros2 launch FILE), written by tools/k11_graph.py
-# from /work/main/tools/graphs/reference.launch.yaml, substitutions resolved.
+# from tools/graphs/reference.launch.yaml, substitutions resolved.
 launch:
 - arg:
     name: scenario_file
-    default: /work/main/build/k11_core/k11_core/data/scenarios/motor_friction_bl.yaml
+    default: build/k11_core/k11_core/data/scenarios/motor_friction_bl.yaml
 - arg:
     name: max_sim_time
     default: '18000.0'
@@ -19,9 +19,9 @@ launch:
 - node:
     pkg: k11_sim
     exec: sim_lc
-    ros_args: -p k11_sim:scenario_file:=/work/main/build/k11_core/k11_core/data/scenarios/motor_friction_bl.yaml -p k11_sim:duration_s:=18000.0 -p k11_sim:truth_rate_hz:=1.0 -p k11_sim:sync_participants:=k11_recorder,k11_dx,k11_px,k11_dm -p k11_lc:controller:=proportional
+    ros_args: -p k11_sim:scenario_file:=build/k11_core/k11_core/data/scenarios/motor_friction_bl.yaml -p k11_sim:duration_s:=18000.0 -p k11_sim:truth_rate_hz:=1.0 -p k11_sim:sync_participants:=k11_recorder,k11_dx,k11_px,k11_dm -p k11_lc:controller:=proportional
     param:
-    - from: /work/main/install/k11_sim/share/k11_sim/config/sim_lc.yaml
+    - from: install/k11_sim/share/k11_sim/config/sim_lc.yaml
 - node:
     pkg: k11_dx
     exec: qed_node
