@@ -10,13 +10,13 @@ checked here, where the message is built and where it is received.
 from __future__ import annotations
 
 import array
-import math
 from typing import TYPE_CHECKING, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
 
 from k11_core.types import ARRAY_FIELDS, SCALAR_FIELDS, SensorReading
+from k11_core.wire import bus_power, stamp_parts, stamp_seconds, yaw_from_quaternion
 from k11_msgs.msg import ActiveFault, EolEvent, GroundTruth, Sensors, WheelCommand
 
 if TYPE_CHECKING:
@@ -29,24 +29,20 @@ if TYPE_CHECKING:
 
 
 def seconds_to_time(t_s: float) -> Time:
-    """Seconds (>= 0) -> builtin_interfaces/Time; NaN or negative -> zero time."""
-    if not math.isfinite(t_s) or t_s <= 0.0:
-        return Time()
-    sec = int(t_s)
-    nanosec = int(round((t_s - sec) * 1e9))
-    if nanosec >= 1_000_000_000:
-        sec, nanosec = sec + 1, nanosec - 1_000_000_000
+    """Seconds (>= 0) -> builtin_interfaces/Time; NaN or negative -> zero time
+    (``k11_core.wire.stamp_parts``)."""
+    sec, nanosec = stamp_parts(t_s)
     return Time(sec=sec, nanosec=nanosec)
 
 
 def time_to_seconds(stamp: Time) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
+    return stamp_seconds(stamp.sec, stamp.nanosec)
 
 
 def odometry_pose(msg: 'Odometry') -> Tuple[float, float, float]:
     """(x_m, y_m, heading_rad) of a nav_msgs/Odometry (the yaw of its orientation)."""
     q = msg.pose.pose.orientation
-    heading = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    heading = yaw_from_quaternion(q.x, q.y, q.z, q.w)
     return float(msg.pose.pose.position.x), float(msg.pose.pose.position.y), heading
 
 
@@ -210,9 +206,7 @@ def batch_bus_power(msg: SensorsBatch) -> Tuple[np.ndarray, np.ndarray]:
         if values.size != need:
             raise ValueError(f'SensorsBatch.{name}: {values.size} values for count {n} '
                              f'(expected {need})')
-    cells = cells.reshape(n, width)
-    half = width // 2
-    return stamps, current * 0.5 * (cells[:, :half].sum(axis=1) + cells[:, half:].sum(axis=1))
+    return stamps, bus_power(current, cells.reshape(n, width))
 
 
 def batch_msg_to_readings(msg: SensorsBatch) -> Tuple[List[SensorReading], np.ndarray]:

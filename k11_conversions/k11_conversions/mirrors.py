@@ -10,6 +10,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSatFix, NavSatStatus
 
 from k11_core.types import STRING_SLICES, SensorReading
+from k11_core.wire import yaw_quaternion
 
 from .convert import seconds_to_time
 
@@ -95,8 +96,7 @@ def odometry_msg(stamp_s: float, x_m: float, y_m: float, theta_rad: float, v_m_s
     odom.child_frame_id = 'base_link'
     odom.pose.pose.position.x = float(x_m)
     odom.pose.pose.position.y = float(y_m)
-    odom.pose.pose.orientation.z = math.sin(theta_rad / 2.0)
-    odom.pose.pose.orientation.w = math.cos(theta_rad / 2.0)
+    odom.pose.pose.orientation.z, odom.pose.pose.orientation.w = yaw_quaternion(theta_rad)
     odom.twist.twist.linear.x = float(v_m_s)
     odom.twist.twist.angular.z = float(omega_rad_s)
     return odom

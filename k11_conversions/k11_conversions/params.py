@@ -21,9 +21,8 @@ import re
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-
 if TYPE_CHECKING:
+    from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.node import Node
 
 # Parameters every rclpy node has on its own.
@@ -45,6 +44,7 @@ class Param:
 
 
 def _descriptor(p: Param) -> ParameterDescriptor:
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
     text = p.description
     if p.choices:
         text += f" (one of: {', '.join(p.choices)})"
@@ -148,15 +148,111 @@ def declare_parameters(node: Node, table: Sequence[Param]) -> Dict[str, Any]:
             node.declare_parameter(p.name, p.default, _descriptor(p))
         except Exception as exc:  # rclpy raises several types for bad overrides
             raise ParameterError(f"parameter '{p.name}': {exc}") from exc
-        value = node.get_parameter(p.name).value
-        if p.choices is not None and value not in p.choices:
-            raise ParameterError(f"parameter '{p.name}' = {value!r}; expected one of "
-                                 f"{', '.join(map(str, p.choices))}")
-        if p.value_range is not None and not isinstance(value, (bool, str)):
-            lo, hi = p.value_range
-            if not lo <= value <= hi:
-                raise ParameterError(f"parameter '{p.name}' = {value!r} outside [{lo}, {hi}]")
-        values[p.name] = value
+        values[p.name] = check_value(p, node.get_parameter(p.name).value)
+    return values
+
+
+def check_value(p: Param, value: Any) -> Any:
+    """``value`` of parameter ``p`` when it is one of its choices and within its range;
+    ParameterError naming the parameter otherwise."""
+    if p.choices is not None and value not in p.choices:
+        raise ParameterError(f"parameter '{p.name}' = {value!r}; expected one of "
+                             f"{', '.join(map(str, p.choices))}")
+    if p.value_range is not None and not isinstance(value, (bool, str)):
+        lo, hi = p.value_range
+        if not lo <= value <= hi:
+            raise ParameterError(f"parameter '{p.name}' = {value!r} outside [{lo}, {hi}]")
+    return value
+
+
+# -- the same without a node: what a node started with these arguments would declare --
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return 'bool'
+    if isinstance(value, int):
+        return 'integer'
+    if isinstance(value, float):
+        return 'double'
+    if isinstance(value, str):
+        return 'string'
+    if isinstance(value, (list, tuple)):
+        kinds = {_kind(v) for v in value}
+        return f"{kinds.pop() if len(kinds) == 1 else 'mixed'} array" if value else 'array'
+    return type(value).__name__
+
+
+def _yaml_value(text: str) -> Any:
+    """A ``-p name:=value`` value as rcl reads it (YAML; nothing = the empty string)."""
+    import yaml
+    value = yaml.safe_load(text) if text.strip() else ''
+    return '' if value is None else value
+
+
+def parameter_overrides(ros_args: Sequence[str], node_name: str) -> Dict[str, Any]:
+    """The parameter values the ``--ros-args`` part of a command line (``ros_args``, the
+    words after ``--ros-args``) sets for the node named ``node_name``, by rcl's rules: ``-p
+    name:=value`` for every node of the process, ``-p node:name:=value`` for that node,
+    ``--params-file FILE`` each entry that addresses ``/node_name``; a later one wins.
+    ParameterError (one line) for a file that cannot be read."""
+    from k11_core.yamlfile import YamlFileError, load_mapping
+    out: Dict[str, Any] = {}
+    words = list(ros_args)
+    fqn = '/' + node_name.strip('/')
+    k = 0
+    while k < len(words):
+        word = words[k]
+        if word in ('-p', '--param') and k + 1 < len(words):
+            rule = words[k + 1]
+            name, sep, text = rule.partition(':=')
+            if not sep:
+                raise ParameterError(f'-p {rule!r}: expected name:=value')
+            target, colon, pname = name.rpartition(':')
+            if not colon or target.strip('/') == node_name.strip('/'):
+                out[pname if colon else name] = _yaml_value(text)
+            k += 2
+        elif word == '--params-file' and k + 1 < len(words):
+            path = words[k + 1]
+            try:
+                data = load_mapping(path, 'params file')
+            except YamlFileError as exc:
+                raise ParameterError(str(exc)) from None
+            _file_values(data, '', fqn, out)
+            k += 2
+        else:
+            k += 1
+    return out
+
+
+def _file_values(mapping: Dict[Any, Any], prefix: str, fqn: str, out: Dict[str, Any]) -> None:
+    for key, value in mapping.items():
+        if key == 'ros__parameters':
+            if entry_matches(prefix or '/', fqn) and isinstance(value, dict):
+                out.update({str(n): ('' if v is None else v) for n, v in value.items()})
+        elif isinstance(value, dict):
+            _file_values(value, f"{prefix}/{str(key).strip('/')}", fqn, out)
+
+
+def resolve_parameters(table: Sequence[Param], overrides: Dict[str, Any],
+                       node_name: str) -> Dict[str, Any]:
+    """What :func:`declare_parameters` returns for a node named ``node_name`` started with
+    ``overrides`` (:func:`parameter_overrides`), without ROS: the table's defaults, the
+    overrides of the same type (as rclpy declares them: an integer for a float parameter
+    is refused), the choices and ranges checked; ParameterError naming the parameter."""
+    known = {p.name for p in table}
+    unknown = sorted(set(overrides) - known - _BUILTIN)
+    if unknown:
+        raise ParameterError(f"unknown parameter(s) {', '.join(unknown)} for node "
+                             f"'{node_name}'; known: {', '.join(sorted(known))}")
+    values: Dict[str, Any] = {}
+    for p in table:
+        value = overrides.get(p.name, p.default)
+        if isinstance(value, tuple):
+            value = list(value)
+        if _kind(value) != _kind(p.default) and not (
+                isinstance(value, list) and not value and isinstance(p.default, (list, tuple))):
+            raise ParameterError(f"parameter '{p.name}': {value!r} is of type {_kind(value)}, "
+                                 f'expected {_kind(p.default)}')
+        values[p.name] = check_value(p, value)
     return values
 
 

@@ -19,7 +19,7 @@ solver and the reason), /diagnostics.
 from __future__ import annotations
 
 import math
-from typing import List, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
@@ -83,9 +83,10 @@ PARAMETERS = (
 )
 
 
-def plan_msg(core: DecisionCore, decision) -> WaypointList:
-    """The plan of ``decision`` as a WaypointList; an empty plan (nothing reachable) is
-    one waypoint where the rover is, reward 0: the controller reaches it and stops."""
+def plan_waypoints(core: DecisionCore, decision) -> Tuple[List[Waypoint], str]:
+    """The waypoints of ``decision``'s plan and its ``planner`` text; an empty plan (nothing
+    reachable) is one waypoint where the rover is, reward 0: the controller reaches it and
+    stops."""
     r = decision.result
     goals = {g.id: g for g in core.goals}
     if r.goal_ids:
@@ -93,11 +94,44 @@ def plan_msg(core: DecisionCore, decision) -> WaypointList:
                for i, v in zip(r.goal_ids, r.leg_speeds_m_s)]
     else:
         wps = [Waypoint(0, core.pose.x_m, core.pose.y_m, 0.0, min(core.config.speeds_m_s))]
-    planner = f'k11_dm/{r.solver}: {decision.trigger}'[:200]
+    return wps, f'k11_dm/{r.solver}: {decision.trigger}'[:200]
+
+
+def plan_msg(core: DecisionCore, decision) -> WaypointList:
+    """The plan of ``decision`` as a WaypointList (:func:`plan_waypoints`), stamped when it
+    was planned (sensor clock)."""
+    r = decision.result
+    wps, planner = plan_waypoints(core, decision)
     msg = plan_waypoints_to_msg(wps, decision.plan_id, planner, r.reward, r.energy_j,
                                 r.duration_s, math.nan)
     msg.header.stamp = seconds_to_time(decision.t_s)   # when it was planned (sensor clock)
     return msg
+
+
+def dm_from_parameters(cfg: Dict[str, Any]) -> DecisionCore:
+    """The decision core of the node's parameters ``cfg``; ParameterError naming the
+    parameter or file."""
+    try:
+        rover = load_rover_parameters(cfg['rover_parameters_file'])
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+    try:
+        dcfg = DmConfig(
+            solver=cfg['solver'], rule=cfg['rule'], time_limit_s=cfg['time_limit_s'],
+            seed=cfg['seed'],
+            speeds_m_s=speed_levels(cfg['speeds_m_s'], cfg['cruise_speed_m_s'] or math.inf),
+            energy_margin=cfg['energy_margin'], temp_margin_degc=cfg['temp_margin_degc'],
+            time_limit_mission_s=cfg['time_limit_mission_s'] or math.inf,
+            time_margin=cfg['time_margin'],
+            control_law='' if cfg['control_law'] == 'auto' else cfg['control_law'],
+            initial_soc=cfg['initial_soc'] or None,
+            prognosis_margin_s=cfg['prognosis_margin_s'],
+            pareto_points=cfg['pareto_points'],
+            hysteresis=Hysteresis(reward_margin_fraction=cfg['reward_margin_fraction'],
+                                  energy_margin_fraction=cfg['energy_margin_fraction']))
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+    return DecisionCore(dcfg, None if cfg['rover_parameters_file'] == '' else rover)
 
 
 class DmNode(Node):
@@ -105,27 +139,8 @@ class DmNode(Node):
     def __init__(self) -> None:
         super().__init__('k11_dm')
         cfg = declare_parameters(self, PARAMETERS)
-        try:
-            rover = load_rover_parameters(cfg['rover_parameters_file'])
-        except ValueError as exc:
-            raise ParameterError(str(exc)) from None
-        try:
-            dcfg = DmConfig(
-                solver=cfg['solver'], rule=cfg['rule'], time_limit_s=cfg['time_limit_s'],
-                seed=cfg['seed'],
-                speeds_m_s=speed_levels(cfg['speeds_m_s'], cfg['cruise_speed_m_s'] or math.inf),
-                energy_margin=cfg['energy_margin'], temp_margin_degc=cfg['temp_margin_degc'],
-                time_limit_mission_s=cfg['time_limit_mission_s'] or math.inf,
-                time_margin=cfg['time_margin'],
-                control_law='' if cfg['control_law'] == 'auto' else cfg['control_law'],
-                initial_soc=cfg['initial_soc'] or None,
-                prognosis_margin_s=cfg['prognosis_margin_s'],
-                pareto_points=cfg['pareto_points'],
-                hysteresis=Hysteresis(reward_margin_fraction=cfg['reward_margin_fraction'],
-                                      energy_margin_fraction=cfg['energy_margin_fraction']))
-        except ValueError as exc:
-            raise ParameterError(str(exc)) from None
-        self.core = DecisionCore(dcfg, None if cfg['rover_parameters_file'] == '' else rover)
+        self.core = dm_from_parameters(cfg)
+        dcfg = self.core.config
         top = (f"the cruise speed {cfg['cruise_speed_m_s']:g} m/s is the top"
                if cfg['cruise_speed_m_s'] else 'no cruise speed: every level')
         levels = [round(v, 6) for v in dcfg.speeds_m_s]

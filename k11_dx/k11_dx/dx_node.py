@@ -21,7 +21,7 @@ every run.
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Dict, List, Optional
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -87,6 +87,17 @@ def diagnosis_msg(state: DiagnosisState, diagnoser: str) -> Diagnosis:
     return msg
 
 
+def dx_from_parameters(cfg: Dict[str, Any]) -> Tuple[DiagnoserCore, str]:
+    """The diagnoser core of the node's parameters ``cfg`` and the name its messages carry;
+    ParameterError naming the file when the rover parameters cannot be read."""
+    try:
+        rover = load_rover_parameters(cfg['rover_parameters_file'])
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+    core = CORES[cfg['algorithm']](rover)
+    return core, cfg['diagnoser_name'] or core.name
+
+
 class DxNode(Node):
 
     def __init__(self, default_algorithm: str = 'qed') -> None:
@@ -94,12 +105,7 @@ class DxNode(Node):
         table = tuple(dataclasses.replace(p, default=default_algorithm)
                       if p.name == 'algorithm' else p for p in PARAMETERS)
         cfg = declare_parameters(self, table)
-        try:
-            rover = load_rover_parameters(cfg['rover_parameters_file'])
-        except ValueError as exc:
-            raise ParameterError(str(exc)) from None
-        self.core = CORES[cfg['algorithm']](rover)
-        self.diagnoser = cfg['diagnoser_name'] or self.core.name
+        self.core, self.diagnoser = dx_from_parameters(cfg)
         self.samples = 0
         self.refused = 0
         self._last_sample_t: Optional[float] = None

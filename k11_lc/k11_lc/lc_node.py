@@ -18,8 +18,7 @@ publishes its streams only while someone subscribes to them.
 """
 from __future__ import annotations
 
-import math
-from typing import TYPE_CHECKING, Any, List, Optional
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 
 import numpy as np
 from nav_msgs.msg import Odometry
@@ -38,8 +37,8 @@ from k11_conversions.params import Param, ParameterError, declare_parameters
 from k11_conversions.plans import msg_to_goals, msg_to_plan
 from k11_core.diagnosis import DiagnosisBook, parse_diagnosers
 from k11_core.lc import CONTROLLER_CHOICES, FollowerParams, LocomotionController
+from k11_core.lc.outputs import OutputSchedule, apply_book
 from k11_core.rover import load_rover_parameters
-from k11_core.timing import PeriodicGate
 from k11_msgs.msg import (
     Diagnosis,
     MissionProgress,
@@ -85,6 +84,21 @@ _STATE = {'initialising': MissionProgress.STATE_IDLE, 'idle': MissionProgress.ST
           'finished': MissionProgress.STATE_COMPLETE, 'stale': MissionProgress.STATE_STALE}
 
 
+def lc_from_parameters(cfg: Dict[str, Any]) -> Tuple[LocomotionController, DiagnosisBook]:
+    """The controller core and the diagnosis book of the node's parameters ``cfg``;
+    ParameterError naming the file when the rover parameters cannot be read."""
+    try:
+        rover = load_rover_parameters(cfg['rover_parameters_file'])
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+    follower = FollowerParams(arrival_radius_m=cfg['arrival_radius_m'],
+                              heading_gain_m_s_per_rad=cfg['heading_gain_m_s_per_rad'],
+                              stale_timeout_s=cfg['stale_timeout_s'])
+    lc = LocomotionController.from_rover_parameters(rover, params=follower,
+                                                    controller=cfg['controller'])
+    return lc, DiagnosisBook(parse_diagnosers(cfg['diagnosers']))
+
+
 class LcNode(Node):
     """``in_process``: driven by ``on_reading`` from the simulator's process instead
     of /k11/sensors; ``counter``: a k11_core.sync.PublicationCounter that counts
@@ -97,22 +111,11 @@ class LcNode(Node):
         super().__init__('k11_lc')
         cfg = declare_parameters(self, PARAMETERS)
         self._cfg = cfg
-        try:
-            rover = load_rover_parameters(cfg['rover_parameters_file'])
-        except ValueError as exc:
-            raise ParameterError(str(exc)) from None
-        follower = FollowerParams(arrival_radius_m=cfg['arrival_radius_m'],
-                                  heading_gain_m_s_per_rad=cfg['heading_gain_m_s_per_rad'],
-                                  stale_timeout_s=cfg['stale_timeout_s'])
-        self.lc = LocomotionController.from_rover_parameters(
-            rover, params=follower, controller=cfg['controller'])
-        names = parse_diagnosers(cfg['diagnosers'])
-        self.book = DiagnosisBook(names)
-        """The latest diagnosis of each diagnoser acted on, combined (k11_core.lc)."""
+        self.lc, self.book = lc_from_parameters(cfg)
+        """The controller core, and the latest diagnosis of each diagnoser acted on,
+        combined (k11_core.diagnosis.DiagnosisBook)."""
         self._ignored_diagnosers = set()
-        self._last_status = None
-        self._last_progress_t = -math.inf
-        self._odom_gate = PeriodicGate(cfg['odometry_period_s'])
+        self._schedule = OutputSchedule(cfg['odometry_period_s'], cfg['progress_period_s'])
         self._in_process = in_process
         self._counter = counter
         self.received = {topic: 0 for topic in self.INPUT_TOPICS}
@@ -266,39 +269,14 @@ class LcNode(Node):
     def _apply_book(self) -> None:
         """Hand the book's combined result to the controller, logging what changed."""
         log = self.get_logger()
-        multipliers = self.book.friction_multipliers()
-        if multipliers != self.lc.friction_multipliers:
-            accepted, reason = self.lc.set_diagnosis(multipliers)
-            if not accepted:
-                log.error(f'friction diagnosis {multipliers} rejected: {reason}')
-            elif multipliers:
-                sources = {w: ', '.join(s) for w, s in self.book.friction_sources().items()}
-                log.info(f'friction diagnosis {multipliers}: controller '
-                         f'{self.lc.controller_in_use} (from {sources})')
-            else:
-                log.info(f'friction diagnosis cleared: controller {self.lc.controller_in_use}')
-        channels = self.book.pose_channels()
-        before = self.lc.faulty_sensors
-        if channels != before:
-            accepted, reason = self.lc.set_faulty_sensors(channels)
-            if not accepted:
-                log.error(f'sensor faults {sorted(channels)} not applied: {reason}')
-                return
-            added, restored = sorted(channels - before), sorted(before - channels)
-            if added:
-                sources = self.book.channel_sources()
-                who = sorted({s for c in added for s in sources[c]})
-                log.warning(f"sensor fault: {added} excluded from the pose estimate "
-                            f"(diagnosed by {', '.join(who)}); excluded now: {sorted(channels)}")
-            if restored:
-                log.info(f'sensor channels {restored} restored to the pose estimate; '
-                         f'excluded now: {sorted(channels)}')
+        for level, line in apply_book(self.lc, self.book):
+            getattr(log, level)(line)
 
     def _on_stale_timer(self) -> None:
         now = self._now_s()
         command, status = self.lc.check_stale(now)
-        if status is not None and self._last_status is not None \
-                and self._last_status.state != 'stale':
+        last = self._schedule.last_status
+        if status is not None and last is not None and last.state != 'stale':
             self.get_logger().warning(status.message)
             self._publish(command, status, now)
 
@@ -309,6 +287,7 @@ class LcNode(Node):
             self._send(self._pub_cmd, wheel_command_msg(command, stamp_s,
                                                         f'k11_lc/{status.controller}'))
         pose = status.pose
+        odometry_due = self._schedule.odometry_due(status, stamp_s)
         if pose is not None and wanted[self._pub_state]:
             stamp = seconds_to_time(stamp_s)
             state = VehicleState(x_m=pose.x_m, y_m=pose.y_m, theta_rad=pose.theta_rad,
@@ -320,14 +299,11 @@ class LcNode(Node):
             self._send(self._pub_state, state)
         # On the period's grid (t = k * period), so recorders can join it with
         # ground truth published on the same grid.
-        if pose is not None and self._odom_gate.due(stamp_s) and wanted[self._pub_odom]:
+        if odometry_due and wanted[self._pub_odom]:
             self._send(self._pub_odom, odometry_msg(stamp_s, pose.x_m, pose.y_m, pose.theta_rad,
                                                 pose.v_m_s, pose.omega_rad_s))
-        changed = (self._last_status is None or status.events
-                   or status.state != self._last_status.state)
-        if changed or stamp_s - self._last_progress_t >= self._cfg['progress_period_s']:
+        if self._schedule.progress_due(status, stamp_s):
             self._publish_progress(status, stamp_s)
-        self._last_status = status
 
     def _publish_progress(self, status: LcStatus, stamp_s: float) -> None:
         progress = status.progress
@@ -346,7 +322,6 @@ class LcNode(Node):
         msg.distance_to_waypoint_m = float(status.distance_to_target_m)
         msg.message = status.message or status.state
         self._send(self._pub_progress, msg)
-        self._last_progress_t = stamp_s
         for event in status.events:
             self.get_logger().info(f'reached waypoint {event.waypoint_id} at '
                                    f'{event.t_s:.1f} s (reward {event.reward:g})')

@@ -262,6 +262,18 @@ class PrognoserCore:
         self.last_job = job
         return job
 
+    def start_prediction(self, t_s: float) -> Optional[PredictionJob]:
+        """At the block end ``t_s``: the prediction the scheduler says is due (its snapshot,
+        the scheduler told it started), or None (none due, or no sample yet). The node runs
+        the job in a worker thread, the in-process engine at once; both publish its result
+        at the block end where ``scheduler.publish_due`` says so."""
+        reason = self.scheduler.start_due(t_s)
+        if reason is None or self.samples == 0:
+            return None
+        job = self.snapshot(t_s, reason)
+        self.scheduler.started(t_s, reason)
+        return job
+
     def run(self, job: PredictionJob) -> PrognosisResult:
         pred = self.predictor.predict(job.estimate, job.future, self.config.horizon_s,
                                       method=self.config.method, seed=self.config.seed)

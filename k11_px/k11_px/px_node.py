@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import threading
-from typing import List, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -117,37 +117,44 @@ def outcome_msg(k: int, o) -> PlanOutcome:
                        message=f'completion probability {o.completion_probability:.2f}')
 
 
+def px_from_parameters(cfg: Dict[str, Any]) -> Tuple[PrognoserCore, str]:
+    """The prognoser core of the node's parameters ``cfg`` (the capacity prior read from
+    ``capacity_file``) and what the prior says of itself ('' = nothing); ParameterError
+    naming the parameter or file."""
+    try:
+        rover = load_rover_parameters(cfg['rover_parameters_file'])
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+    if cfg['whatif_samples'] == 2:
+        raise ParameterError("parameter 'whatif_samples' must be 1 or 3, got 2")
+    prior = None
+    if cfg['capacity_file']:
+        try:
+            prior = load_capacity(cfg['capacity_file'])
+        except ValueError as exc:
+            raise ParameterError(f"parameter 'capacity_file': {exc}") from None
+    try:
+        pcfg = PrognoserConfig(
+            horizon_s=cfg['horizon_s'], method=cfg['method'], mc_samples=cfg['mc_samples'],
+            seed=cfg['seed'], prediction_period_s=cfg['prediction_period_s'],
+            publish_delay_s=cfg['publish_delay_s'], diagnoser=cfg['diagnoser'],
+            whatif_samples=cfg['whatif_samples'],
+            control_law='' if cfg['control_law'] == 'auto' else cfg['control_law'])
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+    core = PrognoserCore(rover, pcfg, capacity_prior=prior, name=cfg['prognoser_name'])
+    return core, (prior.message if prior is not None else '')
+
+
 class PxNode(Node):
 
     def __init__(self) -> None:
         super().__init__('k11_px')
         cfg = declare_parameters(self, PARAMETERS)
-        try:
-            rover = load_rover_parameters(cfg['rover_parameters_file'])
-        except ValueError as exc:
-            raise ParameterError(str(exc)) from None
-        if cfg['whatif_samples'] == 2:
-            raise ParameterError("parameter 'whatif_samples' must be 1 or 3, got 2")
         self.capacity_file = cfg['capacity_file']
-        prior = None
-        if self.capacity_file:
-            try:
-                prior = load_capacity(self.capacity_file)
-            except ValueError as exc:
-                raise ParameterError(f"parameter 'capacity_file': {exc}") from None
-            if prior.message:
-                self.get_logger().info(prior.message)
-        try:
-            pcfg = PrognoserConfig(
-                horizon_s=cfg['horizon_s'], method=cfg['method'], mc_samples=cfg['mc_samples'],
-                seed=cfg['seed'], prediction_period_s=cfg['prediction_period_s'],
-                publish_delay_s=cfg['publish_delay_s'], diagnoser=cfg['diagnoser'],
-                whatif_samples=cfg['whatif_samples'],
-                control_law='' if cfg['control_law'] == 'auto' else cfg['control_law'])
-        except ValueError as exc:
-            raise ParameterError(str(exc)) from None
-        self.core = PrognoserCore(rover, pcfg, capacity_prior=prior,
-                                  name=cfg['prognoser_name'])
+        self.core, prior_message = px_from_parameters(cfg)
+        if prior_message:
+            self.get_logger().info(prior_message)
         self.prognoser = cfg['prognoser_name']
         self.refused = 0
         self.published = 0
@@ -271,13 +278,11 @@ class PxNode(Node):
 
     # -- predictions ------------------------------------------------------------
     def _start(self, t_s: float) -> None:
-        reason = self.core.scheduler.start_due(t_s)
-        if reason is None or self.core.samples == 0:
+        job = self.core.start_prediction(t_s)
+        if job is None:
             return
-        job = self.core.snapshot(t_s, reason)
         if self.core.fallback_reason and self.core.plan is not None:
             self.get_logger().warning(self.core.fallback_reason)
-        self.core.scheduler.started(t_s, reason)
 
         def work():
             try:

@@ -19,10 +19,8 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
-import numpy as np
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
@@ -36,12 +34,7 @@ from k11_conversions.node_main import quiet_subscription
 from k11_conversions.plans import goals_to_msg, plan_to_msg
 from k11_conversions.records import diagnosis_record, plan_record, prognosis_record
 from k11_conversions.sync import SyncParticipant
-from k11_core.diagnosis import DiagnosisStatus
-from k11_core.mission import Mission
-from k11_core.records import DiagnosisRecord, PlanRecord, PrognosisRecord
-from k11_core.report import COLUMN, samples_row
-from k11_core.timing import PeriodicGate
-from k11_core.types import per_string_mean
+from k11_core.wire import recorder_yaw
 from k11_msgs.msg import (
     Diagnosis,
     GroundTruth,
@@ -51,30 +44,11 @@ from k11_msgs.msg import (
     WaypointList,
 )
 
-from . import progress as lines
-from .join import Endpoint, JoinGate, JoinWait, ack_topics
-from .rules import end_reason
-
-RECORDER = 'k11_recorder'   # the recorder's sync participant name
-RECORD_PERIOD_S = 1.0       # simulated s between recorded samples (plots, summary)
+from .join import Endpoint, ack_topics
+from .runlog import RECORD_PERIOD_S, RECORDER, RecorderSettings, RunLog, truth_row
 
 
-@dataclass(frozen=True)
-class RecorderSettings:
-    """What the recorder is told of the run."""
-    mission: Mission
-    order: Tuple[int, ...]           # the runner's plan (the shortest tour), without a DM
-    speed_m_s: float
-    decision_maker: bool             # a DM owns /k11/plan (else the recorder publishes one)
-    max_sim_time_s: float
-    stop_on: Optional[Tuple[str, ...]]   # EOL events that end the run; None = any
-    progress_lines: bool = True      # queue the event lines (False: --quiet)
-    join: Tuple[JoinWait, ...] = ()  # processes outside the sync point block 0 waits for
-    known_nodes: Tuple[str, ...] = ()    # nodes the graph accounts for (k11_runner.join)
-    max_real_time_factor: float = math.inf   # the pace: at most this x real time
-
-
-class Recorder:
+class Recorder(RunLog):
     """Collects what the run did from the graph; decides at block boundaries when it ends.
 
     ``emit(line)`` prints a progress line (the runner's output)."""
@@ -84,31 +58,12 @@ class Recorder:
 
     def __init__(self, node: Node, settings: RecorderSettings,
                  emit: Callable[[str], None] = print, hold_start: bool = False) -> None:
+        super().__init__(settings, emit, (node.get_name(), RECORDER))
         self.node = node
-        self.settings = settings
         self.hold_start = True   # until release_start(): no goals, no plan, no ack of block 0
-        self._emit = emit
-        self._rewards = {w.id: w.reward for w in settings.mission.waypoints}
-        self.rows: List[np.ndarray] = []
-        self.row_gate = PeriodicGate(RECORD_PERIOD_S)
-        self.reached: List[Tuple[int, float]] = []
-        self.eol_events: List[Tuple[str, float, str]] = []
-        self.faults: Dict[str, Tuple[str, float, float]] = {}
         self.progress: Optional[MissionProgress] = None
-        self.estimates: Dict[float, Tuple[float, float, float]] = {}
         self.truth: Optional[GroundTruth] = None
-        self.end_reason = ''
-        self.block_index = -1
-        self.block_end_s = 0.0
         self.acks: Dict[str, int] = {}
-        self.diagnoses: Dict[str, List[DiagnosisRecord]] = {}  # per diagnoser, as received
-        self.diagnosis_status: Dict[str, int] = {}
-        self.prognoses: List[PrognosisRecord] = []   # in the order received
-        self.plans: List[PlanRecord] = []            # every /k11/plan received, in order
-        self.events: List[Tuple[float, int, str]] = []   # (t_s, n, line) not printed yet
-        self.strangers: List[str] = []   # set by the runner's watch (k11_runner.watch)
-        self.join = JoinGate(settings.join, settings.known_nodes + (node.get_name(), RECORDER))
-        self.join_ack_topics: Tuple[str, ...] = ()   # what the block-0 ack added for them
         self._pace_origin: Optional[Tuple[float, float]] = None   # (wall, t) of block 1
         # Only the simulator's sequence of blocks (from 0, one after another) is taken;
         # another publisher's SyncBlock is logged, ignored and counted (sync_intrusions).
@@ -178,64 +133,43 @@ class Recorder:
     def on_state(self, msg: Odometry) -> None:
         q = msg.pose.pose.orientation
         # Keyed by the sensor stamp it answers: joined to truth rows by stamp.
-        self.estimates[round(time_to_seconds(msg.header.stamp), 3)] = (
-            msg.pose.pose.position.x, msg.pose.pose.position.y, 2.0 * math.atan2(q.z, q.w))
+        self.take_estimate(time_to_seconds(msg.header.stamp), msg.pose.pose.position.x,
+                           msg.pose.pose.position.y, recorder_yaw(q.z, q.w))
         self.sync.received(topics.STD_ODOM_ESTIMATE)
 
     def on_progress(self, msg: MissionProgress) -> None:
         self.progress = msg
-        reached = list(zip((int(i) for i in msg.reached_ids),
-                           (float(t) for t in msg.reached_times_s)))
-        if self.settings.progress_lines:
-            for wp_id, t_s in reached[len(self.reached):]:
-                self.event(t_s, lines.waypoint_line(wp_id, t_s, self._rewards.get(wp_id),
-                                                    len(reached), int(msg.plan_id)))
-        self.reached = reached
+        self.take_progress(int(msg.plan_id),
+                           list(zip((int(i) for i in msg.reached_ids),
+                                    (float(t) for t in msg.reached_times_s))),
+                           msg.state == MissionProgress.STATE_COMPLETE)
         self.sync.received(topics.MISSION_PROGRESS)
 
     def on_diagnosis(self, msg: Diagnosis) -> None:
         try:
-            record = diagnosis_record(msg)
-            self.diagnoses.setdefault(record.diagnoser, []).append(record)
-            previous = self.diagnosis_status.get(record.diagnoser)
-            self.diagnosis_status[record.diagnoser] = record.status
-            if self.settings.progress_lines and record.status != previous and (
-                    previous is not None or record.status != DiagnosisStatus.NOMINAL):
-                self.event(record.stamp_s, lines.diagnosis_line(record))
+            self.take_diagnosis(diagnosis_record(msg))
         finally:
             self.sync.received(topics.DIAGNOSIS)
 
     def on_prognosis(self, msg: Prognosis) -> None:
         try:
-            record = prognosis_record(msg)
-            self.prognoses.append(record)
-            if self.settings.progress_lines:
-                self.event(record.prediction_time_s, lines.prognosis_line(record))
+            self.take_prognosis(prognosis_record(msg))
         finally:
             self.sync.received(topics.PROGNOSIS)
 
     def on_plan(self, msg: WaypointList) -> None:
         try:
-            # stamped when it was planned (the planner's stamp; the runner's own plan: 0);
             # the block at which it arrived is not fixed by the sync point
-            record = plan_record(msg)
-            self.plans.append(record)
-            if self.settings.progress_lines and self.settings.decision_maker:
-                self.event(record.stamp_s, lines.plan_line(record))
+            self.take_plan(plan_record(msg))
         finally:
             self.sync.received(topics.PLAN)
 
     def on_truth(self, msg: GroundTruth) -> None:
         self.truth = msg
-        self.eol_events = [(e.event, e.time_s, e.detail) for e in msg.eol_events]
-        for f in msg.active_faults:
-            if f.fault_id not in self.faults and self.settings.progress_lines:
-                self.event(f.onset_time_s, lines.fault_line(f.fault_id, f.final_magnitude,
-                                                            f.onset_time_s))
-            self.faults[f.fault_id] = (f.fault_id, f.final_magnitude, f.onset_time_s)
-        t_s = time_to_seconds(msg.header.stamp)
-        if self.row_gate.due(t_s):
-            self.rows.append(truth_row(msg, t_s))
+        self.take_truth(time_to_seconds(msg.header.stamp), msg,
+                        [(f.fault_id, f.final_magnitude, f.onset_time_s)
+                         for f in msg.active_faults],
+                        [(e.event, e.time_s, e.detail) for e in msg.eol_events])
         self.sync.received(topics.GROUND_TRUTH)
 
     def on_sync_block(self, index: int, end_s: float) -> None:
@@ -261,30 +195,9 @@ class Recorder:
         self.acks[msg.participant] = int(msg.index)
 
     # -- the sync point -----------------------------------------------------------
-    def event(self, t_s: float, line: str) -> None:
-        """A progress line of an event at t_s; printed in time order once every message
-        that could come before it is in (they arrive in any order)."""
-        self.events.append((t_s if math.isfinite(t_s) else 0.0, len(self.events), line))
-
-    def flush_events(self, until_s: float = math.inf) -> None:
-        due = sorted(e for e in self.events if e[0] <= until_s + 1e-9)
-        self.events = [e for e in self.events if e[0] > until_s + 1e-9]
-        for _, _, line in due:
-            self._emit(line)
-
     def on_block(self, index: int, end_s: float) -> bool:
         """Every message of blocks <= index is in: decide whether the run ends."""
-        # A peer's output made from block k (stamped up to its end) is counted in block
-        # k + 1: every event up to the previous block's end is in now.
-        self.flush_events(end_s - (self.sync.period_s or RECORD_PERIOD_S))
-        # The sync glue may hand the block over before on_sync_block has run for it.
-        self.block_index = max(self.block_index, index)
-        self.block_end_s = max(self.block_end_s, end_s)
-        progress = self.progress
-        self.end_reason = end_reason(
-            progress is not None and progress.state == MissionProgress.STATE_COMPLETE,
-            self.eol_events, end_s, self.settings.max_sim_time_s, self.settings.stop_on)
-        if self.end_reason:
+        if self.end_at(index, end_s, self.sync.period_s or RECORD_PERIOD_S):
             return False   # no ack once ended: the graph holds there
         return self.ack_now(index, end_s)
 
@@ -345,19 +258,6 @@ class Recorder:
             subscribed.append([topic for topic, _ in found])
         return ack_topics(subscribed)
 
-    # -- results ------------------------------------------------------------------
-    def samples(self) -> np.ndarray:
-        """The recorded rows with the controller's estimate of the same instant."""
-        rows = np.array(self.rows)
-        cols = [COLUMN['est_x_m'], COLUMN['est_y_m'], COLUMN['est_theta_rad']]
-        for row in rows:
-            row[cols] = self.estimates.get(round(row[COLUMN['t_s']], 3), (math.nan,) * 3)
-        return rows
-
-    def all_diagnoses(self) -> List[DiagnosisRecord]:
-        """Every diagnosis, grouped by diagnoser name (sorted), each in arrival order."""
-        return [r for name in sorted(self.diagnoses) for r in self.diagnoses[name]]
-
     def waiting_for(self) -> str:
         """Who the graph waits for now (for a hang report)."""
         if self.sync.gate.pending_index == 0 and not self.join.is_open:
@@ -393,26 +293,6 @@ def qos_problem(offered: Sequence[QoSProfile], requested: QoSProfile) -> str:
             return ''
         reasons.append(' '.join(reason.replace('ERROR:', '').split()).rstrip(';'))
     return reasons[0] if reasons else ''
-
-
-def truth_row(msg: GroundTruth, t_s: float) -> np.ndarray:
-    """One row of the record (k11_core.report's columns) from a GroundTruth message; the
-    estimate columns are joined later (Recorder.samples)."""
-    soc_a, soc_b = per_string_mean(msg.cell_soc)
-    values = {
-        't_s': t_s, 'x_m': msg.x_m, 'y_m': msg.y_m,
-        'theta_rad': msg.theta_rad, 'v_m_s': msg.v_m_s,
-        'est_x_m': math.nan, 'est_y_m': math.nan, 'est_theta_rad': math.nan,  # joined later
-        'bus_voltage_v': msg.bus_voltage_v,
-        'min_cell_voltage_v': float(np.min(msg.cell_voltage_v)),
-        'soc_a': soc_a, 'soc_b': soc_b,
-        'bus_current_a': msg.bus_current_a, 'parasitic_current_a': msg.parasitic_current_a,
-    }
-    for k, w in enumerate(('FL', 'FR', 'BL', 'BR')):
-        values[f'motor_current_{w}_a'] = msg.battery_side_current_a[k]
-        values[f'winding_temp_{w}_degc'] = msg.winding_temp_degc[k]
-        values[f'surface_temp_{w}_degc'] = msg.surface_temp_degc[k]
-    return samples_row(values)
 
 
 def make_recorder_node(settings: RecorderSettings, context: Optional[Context] = None,

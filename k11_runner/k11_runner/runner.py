@@ -66,6 +66,7 @@ from .processes import (  # noqa: E402
     with_process,
 )
 from .rules import executed_plan  # noqa: E402
+from .runlog import RECORDER  # noqa: E402
 from .spec import ROLES, ResolvedRun, RunSpec, SpecError  # noqa: E402
 from .supervise import ProcessSupervisor, ProgressWatch  # noqa: E402
 from .watch import (  # noqa: E402
@@ -84,7 +85,6 @@ from .watch import (  # noqa: E402
 if TYPE_CHECKING:
     from .folder import RunFolder
 
-RECORDER = 'k11_recorder'
 EXIT_OK, EXIT_USAGE, EXIT_NODE_DIED, EXIT_HUNG, EXIT_WALL_TIMEOUT, EXIT_SAVE_FAILED = \
     0, 2, 3, 4, 5, 6
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGHUP: 130, signal.SIGTERM: 143}

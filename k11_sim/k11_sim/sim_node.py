@@ -32,7 +32,8 @@ from __future__ import annotations
 
 import math
 import time
-from typing import TYPE_CHECKING, Any, List, Optional, Tuple
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -67,7 +68,7 @@ if TYPE_CHECKING:
     import numpy.typing as npt
     from rclpy.publisher import Publisher
 
-    from k11_core.rover import TruthState
+    from k11_core.rover import RoverParameters, TruthState
     from k11_core.sync import PublicationCounter
     from k11_core.types import SensorReading
     from k11_lc.lc_node import LcNode
@@ -124,6 +125,67 @@ def parse_participants(text: str) -> Tuple[str, ...]:
     return names
 
 
+@dataclass(frozen=True)
+class SimSetup:
+    """What the simulator node makes of its parameters (``sim_setup``): also what the
+    in-process engine (``k11_runner.inprocess``) steps."""
+
+    simulator: Simulator
+    rover: RoverParameters
+    seed: int
+    initial_soc: float
+    dt_s: float
+    duration_s: float
+    """Stop stepping at this simulated time, s; 0 = never."""
+    scenario_name: str
+    max_wheel_accel_rad_s2: float
+    command_timeout_s: float
+
+    def safety(self) -> CommandSafety:
+        """The command safety of the simulated rover (a new one, holding no command)."""
+        return CommandSafety(simulator_safety_limits(
+            self.rover, self.dt_s, max_accel_rad_s2=self.max_wheel_accel_rad_s2,
+            watchdog_timeout_s=self.command_timeout_s))
+
+
+def sim_setup(cfg: Dict[str, Any]) -> SimSetup:
+    """The simulator of the node's parameters ``cfg`` (its scenario's faults scheduled);
+    ParameterError (one line naming the file or parameter) when it cannot be made."""
+    scenario = None
+    if cfg['scenario_file']:
+        try:
+            scenario = load_scenario(cfg['scenario_file'])
+        except (OSError, ValueError) as exc:
+            # One line naming the file and the key (k11_core.yamlfile / scenario).
+            text = ' '.join(str(exc).split())
+            raise ParameterError(text if cfg['scenario_file'] in text else
+                                 f"scenario_file '{cfg['scenario_file']}': {text}") from None
+    # A scenario may carry parameter overrides of its own; the file goes on top.
+    try:
+        rover = load_rover_parameters(cfg['rover_parameters_file'],
+                                      scenario.parameters if scenario is not None else None)
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+    seed = cfg['seed'] if cfg['seed'] >= 0 else (scenario.seed if scenario else 1)
+    initial_soc = cfg['initial_soc']
+    if initial_soc < 0.0:
+        initial_soc = (scenario.initial_soc if scenario is not None
+                       else rover.nominal_initial_soc)
+    dt_s = 1.0 / cfg['sensor_rate_hz']
+    steps_per_block = cfg['block_period_s'] / dt_s
+    if abs(steps_per_block - round(steps_per_block)) > 1e-6:
+        raise ParameterError(f"parameter 'block_period_s' = {cfg['block_period_s']}: not a "
+                             f"whole number of {dt_s:g} s samples")
+    sim = Simulator(rover, seed=seed, initial_soc=initial_soc,
+                    sensor_rate_hz=cfg['sensor_rate_hz'])
+    for fault in (scenario.faults if scenario is not None else ()):
+        sim.inject(fault)
+    duration_s = cfg['duration_s'] or (scenario.duration_s if scenario else 0.0) or 0.0
+    return SimSetup(sim, rover, seed, initial_soc, dt_s, duration_s,
+                    scenario.name if scenario is not None else 'nominal',
+                    cfg['max_wheel_accel_rad_s2'], cfg['command_timeout_s'])
+
+
 class SimNode(Node):
     """``controller``: an object with ``on_reading(reading) -> command``,
     ``refresh_outputs()``, ``received`` (topic -> count), ``INPUT_TOPICS`` and
@@ -134,51 +196,22 @@ class SimNode(Node):
         super().__init__('k11_sim')
         cfg = declare_parameters(self, PARAMETERS)
         self._cfg = cfg
-        scenario = None
-        if cfg['scenario_file']:
-            try:
-                scenario = load_scenario(cfg['scenario_file'])
-            except (OSError, ValueError) as exc:
-                # One line naming the file and the key (k11_core.yamlfile / scenario).
-                text = ' '.join(str(exc).split())
-                raise ParameterError(text if cfg['scenario_file'] in text else
-                                     f"scenario_file '{cfg['scenario_file']}': {text}") from None
-        # A scenario may carry parameter overrides of its own; the file goes on top.
-        try:
-            rover = load_rover_parameters(cfg['rover_parameters_file'],
-                                          scenario.parameters if scenario is not None else None)
-        except ValueError as exc:
-            raise ParameterError(str(exc)) from None
-        self._rover = rover
-        seed = cfg['seed'] if cfg['seed'] >= 0 else (scenario.seed if scenario else 1)
-        initial_soc = cfg['initial_soc']
-        if initial_soc < 0.0:
-            initial_soc = (scenario.initial_soc if scenario is not None
-                           else rover.nominal_initial_soc)
-        self._dt_s = 1.0 / cfg['sensor_rate_hz']
-        steps_per_block = cfg['block_period_s'] / self._dt_s
-        if abs(steps_per_block - round(steps_per_block)) > 1e-6:
-            raise ParameterError(f"parameter 'block_period_s' = {cfg['block_period_s']}: not a "
-                                 f"whole number of {self._dt_s:g} s samples")
+        setup = sim_setup(cfg)
         mode = cfg['time_mode']
         participants = parse_participants(cfg['sync_participants'])
         if participants and mode != 'blocks':
             raise ParameterError(f"parameter 'sync_participants' needs time_mode 'blocks' "
                                  f"(time_mode is '{mode}')")
-        self.sim = Simulator(rover, seed=seed, initial_soc=initial_soc,
-                             sensor_rate_hz=cfg['sensor_rate_hz'])
-        for fault in (scenario.faults if scenario is not None else ()):
-            self.sim.inject(fault)
-        self._duration_s = cfg['duration_s'] or (scenario.duration_s if scenario else 0.0) or 0.0
-        self._scenario_name = scenario.name if scenario is not None else 'nominal'
-
+        rover, seed, initial_soc = setup.rover, setup.seed, setup.initial_soc
+        self._rover = rover
+        self._dt_s = setup.dt_s
+        self.sim = setup.simulator
+        self._duration_s = setup.duration_s
+        self._scenario_name = setup.scenario_name
         # The step (k11_core.loop, as in-process evaluation runs it): sensors, the
         # controller in process (else the commands from /k11/wheel_cmd), command safety.
-        self._loop = ClosedLoop(
-            self.sim, None if controller is None else controller.on_reading,
-            CommandSafety(simulator_safety_limits(
-                rover, self._dt_s, max_accel_rad_s2=cfg['max_wheel_accel_rad_s2'],
-                watchdog_timeout_s=cfg['command_timeout_s'])), self._dt_s)
+        self._loop = ClosedLoop(self.sim, None if controller is None else controller.on_reading,
+                                setup.safety(), self._dt_s)
         self._watchdog_logged = False
         self._warned = {}
         self._eol_reported = 0
