@@ -19,6 +19,7 @@ from .runner import __doc__ as RUN_DOC
 from .spec import (
     CONTROLLERS,
     DEFAULT_MAX_SIM_TIME_S,
+    ENGINES,
     NO_SYNC_PACE,
     ROLES,
     STORAGES,
@@ -36,7 +37,7 @@ FIELDS = {'scenario': 'scenario', 'loop': 'loop', 'mission': 'mission', 'speed':
           'oracle_diagnosis': 'oracle_delay_s', 'graph': 'graph', 'dx': 'dx', 'px': 'px',
           'dm': 'dm', 'no_sync': 'no_sync', 'pace': 'max_real_time_factor', 'record': 'record',
           'record_topics': 'record_topics', 'record_storage': 'record_storage',
-          'quiet': 'quiet', 'attach': 'attach'}
+          'quiet': 'quiet', 'attach': 'attach', 'engine': 'engine'}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -131,6 +132,12 @@ def parser() -> argparse.ArgumentParser:
                    help='topics to record (default: every topic of the topic map)')
     p.add_argument('--record-storage', choices=STORAGES, help='bag storage (default mcap)')
     p.add_argument('--quiet', action='store_true', help='no progress lines')
+    p.add_argument('--engine', choices=ENGINES,
+                   help="graph (default): every role a process, through the middleware; "
+                        "inprocess: the project's own nodes' cores stepped in this process "
+                        'with the same block semantics and the same records, bit for bit '
+                        "(k11_runner/README.md); a third party's node, --record, --attach and "
+                        '--no-sync need the graph')
     p.add_argument('--attach', action='store_true',
                    help='start no process: join the graph already running on --domain-id '
                         '(e.g. from ros2 launch k11_bringup loop.launch.yaml) as its recorder '

@@ -64,3 +64,11 @@ def prognosis_line(record: PrognosisRecord) -> str:
                          + (f' (P {p:.2f})' if math.isfinite(p) and p < 0.995 else ''))
     return (f'  t={record.prediction_time_s:8.2f} s  px {record.prognoser or "(unnamed)"}'
             f' (plan {record.plan_id}): ' + ('; '.join(parts) if parts else 'no events'))
+
+
+def status_line(t_s: float, wall_s: float, x_m: float, y_m: float, soc_percent: float,
+                reached: int, planned: int, next_id: object) -> str:
+    """The periodic line of a running mission (every 5 s of wall time)."""
+    return (f'  t={t_s:8.0f} s ({t_s / max(wall_s, 1e-9):5.0f}x)  pos=({x_m:7.1f},'
+            f'{y_m:7.1f}) m  SOC {soc_percent:5.1f} %  reached {reached}/{planned}  '
+            f'next w{next_id}')

@@ -65,6 +65,7 @@ from .processes import (  # noqa: E402
     recorder_process,
     with_process,
 )
+from .progress import status_line  # noqa: E402
 from .rules import executed_plan  # noqa: E402
 from .runlog import RECORDER  # noqa: E402
 from .spec import ROLES, ResolvedRun, RunSpec, SpecError  # noqa: E402
@@ -306,6 +307,9 @@ def run(spec: RunSpec, stdout: Optional[IO[str]] = None,
     ``stdout`` (default sys.stdout), one-line problems to ``stderr`` (default sys.stderr).
     A bad spec or file, a busy domain or a run folder that cannot be made returns exit
     code 2 with nothing started. Call from the main thread (signal handlers)."""
+    if spec.engine == 'inprocess':
+        from .inprocess import run_in_process
+        return run_in_process(spec, stdout, stderr)
     out_stream = stdout if stdout is not None else sys.stdout
     err_stream = stderr if stderr is not None else sys.stderr
 
@@ -480,9 +484,8 @@ def run(spec: RunSpec, stdout: Optional[IO[str]] = None,
                 tt = time_to_seconds(truth.header.stamp)
                 planned = (len(executed_plan(recorder.plans[-1].ids, recorder.reached))
                            if has_dm and recorder.plans else len(order))
-                emit(f'  t={tt:8.0f} s ({tt / max(wall, 1e-9):5.0f}x)  pos=({truth.x_m:7.1f},'
-                     f'{truth.y_m:7.1f}) m  SOC {soc:5.1f} %  reached {len(recorder.reached)}/'
-                     f'{planned}  next w{progress.current_waypoint_id if progress else "?"}')
+                emit(status_line(tt, wall, truth.x_m, truth.y_m, soc, len(recorder.reached),
+                                 planned, progress.current_waypoint_id if progress else '?'))
     except KeyboardInterrupt:
         end_reason, exit_code = 'interrupted (SIGINT)', 130
     finally:

@@ -73,6 +73,9 @@ def _node_choice(value: Any, what: str) -> NodeChoice:
     return ' '.join(words)
 
 
+ENGINES = ('graph', 'inprocess')
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """One run of the graph. Times in s, speeds in m/s; ``None`` = the default named."""
@@ -139,6 +142,12 @@ class RunSpec:
     """Start no process: join a graph already running on the domain (e.g. started by
     ``ros2 launch k11_bringup loop.launch.yaml``) as its recorder, and end it as a run
     does. The spec must say what that graph is (loop or not, scenario, mission)."""
+    engine: str = 'graph'
+    """How the run is stepped: 'graph' (every role a process of its own, through the
+    middleware and the sync point) or 'inprocess' (the cores of the project's own nodes
+    stepped in this process with the graph's block semantics, ``k11_runner.inprocess``:
+    the same records, bit for bit, faster; refused with a third party's node, a bag
+    record, attach or no_sync, which need the graph)."""
     command: Tuple[str, ...] = field(default=(), compare=False)
     """The command line that made the spec (run_info.json); () = from Python."""
 
@@ -224,6 +233,15 @@ class RunSpec:
             if not self.has_role(role):
                 raise SpecError(f'no_sync {role} without a {role} node (--{role}, or the loop)')
         put('no_sync', no_sync)
+        if self.engine not in ENGINES:
+            raise SpecError(f'engine must be one of {", ".join(ENGINES)}, got {self.engine!r}')
+        if self.engine == 'inprocess':
+            needs = [what for what, given in (('attach', self.attach),
+                                              ('record (a bag)', self.record is not None),
+                                              ('no_sync', bool(no_sync))) if given]
+            if needs:
+                raise SpecError(f"engine 'inprocess' steps the project's own cores in one "
+                                f"process: {', '.join(needs)} needs the graph (engine 'graph')")
         put('record_topics', tuple(t.strip() for t in self.record_topics if t.strip()))
         put('command', tuple(self.command))
 
