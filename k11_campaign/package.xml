@@ -9,6 +9,7 @@
 
   <exec_depend>k11_core</exec_depend>
   <exec_depend>k11_runner</exec_depend>  <!-- run(RunSpec) and RunFolder, the one loader -->
+  <exec_depend>k11_inprocess</exec_depend>  <!-- engine 'inprocess' (run() finds it) -->
   <exec_depend>k11_dx</exec_depend>      <!-- the DXC metrics (scorecard.metrics) -->
   <exec_depend>k11_px</exec_depend>      <!-- the prognostics metrics -->
   <exec_depend>python3-numpy</exec_depend>

@@ -92,7 +92,7 @@ fi
 
 # --- 3. colcon build --------------------------------------------------------------
 PACKAGES=(src/k11_core k11_msgs k11_conversions)
-for pkg in k11_bags k11_sim k11_hw k11_dx k11_px k11_dm k11_lc k11_bringup k11_runner k11_campaign; do
+for pkg in k11_bags k11_sim k11_hw k11_dx k11_px k11_dm k11_lc k11_bringup k11_runner k11_inprocess k11_campaign; do
   # K11_SKIP_PACKAGES="k11_hw ..." leaves a package under construction out.
   case " ${K11_SKIP_PACKAGES:-} " in *" $pkg "*) continue;; esac
   [ -f "$K11_ROOT/$pkg/package.xml" ] && PACKAGES+=("$pkg")

@@ -439,6 +439,20 @@ class Campaign:
     run_limits: Dict[str, float] = field(default_factory=lambda: dict(DEFAULT_RUN_LIMITS))
     description: str = ''
     source_path: str = ''
+    engine: str = 'auto'
+    """How its pairs run (``ENGINES``)."""
+
+    def engine_for(self, config: Configuration) -> str:
+        """The engine a pair of ``config`` runs with: 'auto' is 'inprocess' when every node
+        is ours (QED, MMAE, the oracle, our prognoser and decision maker) and nothing of it
+        needs the graph (no_sync, a pace), else 'graph'."""
+        if self.engine != 'auto':
+            return self.engine
+        ours = (all(d in OUR_DX.values() for d in config.dx)
+                and config.px in (None, OUR_PX) and config.dm in (None, OUR_DM)
+                and not config.run.get('no_sync')
+                and config.run.get('max_real_time_factor') is None)
+        return 'inprocess' if ours else 'graph'
 
     def canonical_data(self) -> Dict[str, Any]:
         """Everything that decides the campaign's scenarios and runs, as plain data (the
@@ -478,7 +492,12 @@ class Campaign:
 
 
 _TOP_KEYS = ('name', 'description', 'seed', 'scenarios', 'mission', 'generator',
-             'configurations', 'run')
+             'configurations', 'run', 'engine')
+ENGINES = ('auto', 'graph', 'inprocess')
+"""How a campaign's pairs run: 'auto' (the default: in process when every node of the
+configuration is ours, else through the graph), or every pair through one engine. Both give
+the same records (``k11_inprocess.engine``), so the engine is not part of the campaign's
+identity (``canonical_data``); the store's ``engine`` column says which ran each pair."""
 
 
 def campaign_from_mapping(data: Mapping[str, Any], source_path: str = '') -> Campaign:
@@ -522,13 +541,16 @@ def _campaign(data: Mapping[str, Any], source_path: str) -> Campaign:
     for k, c in enumerate(names):
         if c in names[:k]:
             raise _bad(f'configurations[{k}].name', f'{c!r} is the name of an earlier one')
+    engine = data.get('engine', 'auto')
+    if engine not in ENGINES:
+        raise _bad('engine', f'expected one of {", ".join(ENGINES)}, got {engine!r}')
     limits = dict(DEFAULT_RUN_LIMITS)
     run = _mapping('run', data.get('run') or {}, RUN_LIMIT_FIELDS)
     for k in RUN_LIMIT_FIELDS:
         if k in run:
             limits[k] = _number(f'run.{k}', run[k], 0.0, 1e7, lo_open=True)
     return Campaign(name, seed, n, mission, generator, configs, limits, description.strip(),
-                    source_path)
+                    source_path, engine)
 
 
 def load_campaign(path: str) -> Campaign:
@@ -543,7 +565,7 @@ def load_campaign(path: str) -> Campaign:
 # -- a configuration as a run -----------------------------------------------------------
 def run_spec(config: Configuration, scenario_file: str, out: str, domain_id: int,
              mission: Optional[str] = None, limits: Optional[Mapping[str, float]] = None,
-             quiet: bool = True) -> Any:
+             quiet: bool = True, engine: str = 'graph') -> Any:
     """The ``k11_runner.RunSpec`` of one pair: ``config`` on the scenario file.
 
     The loop graph (``loop=True``) when the configuration has a diagnoser, a prognoser and a
@@ -566,4 +588,4 @@ def run_spec(config: Configuration, scenario_file: str, out: str, domain_id: int
         values['no_sync'] = tuple(values['no_sync'] or ())
     return RunSpec(scenario=scenario_file, loop=loop, mission=mission,
                    controller=config.controller, out=out, force=True, domain_id=domain_id,
-                   dx=dx, px=px, dm=dm, quiet=quiet, **values)
+                   dx=dx, px=px, dm=dm, quiet=quiet, engine=engine, **values)

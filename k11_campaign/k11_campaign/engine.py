@@ -46,8 +46,6 @@ from .store import STATUS_FAILED, STATUS_OK, ResultStore, RunOutcome
 STATUS_LOST = 'lost'
 """A pair whose task died with its worker (not its run): not written, so missing, and run
 again by the next start of the campaign."""
-ENGINE_GRAPH = 'graph'
-"""The engine column of a pair run through the node graph (``k11_runner.run``)."""
 ATTEMPTS = 2
 EXIT_EXCEPTION = -1
 EXIT_INTERRUPTED = (130, 143)
@@ -109,6 +107,7 @@ def run_pair(campaign: Campaign, pair: Pair, work_dir: str, slot: int = 0,
                                    config.loop)
     mission = None if campaign.mission == 'default' else campaign.mission
     exit_code, reason, wall = EXIT_EXCEPTION, 'not run', math.nan
+    engine = campaign.engine_for(config)
     for attempt in range(1, ATTEMPTS + 1):
         domain = domain_for(slot, attempt, salt)
         started = time.monotonic()
@@ -118,7 +117,7 @@ def run_pair(campaign: Campaign, pair: Pair, work_dir: str, slot: int = 0,
             log.flush()
             try:
                 spec = run_spec(config, scenario_file, out, domain, mission,
-                                campaign.run_limits)
+                                campaign.run_limits, engine=engine)
                 result = run_fn(spec, stdout=log, stderr=log)
                 exit_code = int(result.exit_code)
                 reason = _one_line(result.end_reason)
@@ -135,9 +134,9 @@ def run_pair(campaign: Campaign, pair: Pair, work_dir: str, slot: int = 0,
                 reason = _one_line(f'scoring the run folder failed: {exc}')
             else:
                 return PairResult(pair, draw, RunOutcome(STATUS_OK, exit_code, reason, attempt,
-                                                         ENGINE_GRAPH, wall, out), scores)
+                                                         engine, wall, out), scores)
     return PairResult(pair, draw, RunOutcome(STATUS_FAILED, exit_code, reason, ATTEMPTS,
-                                             ENGINE_GRAPH, wall, out), None)
+                                             engine, wall, out), None)
 
 
 class Executor:
@@ -244,7 +243,8 @@ class RayExecutor(Executor):
                     return PairResult(pair, draw, RunOutcome(
                         STATUS_LOST, EXIT_EXCEPTION,
                         _one_line(f'the Ray task failed: {type(exc).__name__}: {exc}'), 1,
-                        ENGINE_GRAPH), None)
+                        campaign.engine_for(campaign.configuration(pair.configuration))),
+                        None)
 
             for pair in pairs:
                 while not free:

@@ -197,6 +197,18 @@ def test_a_configuration_maps_to_a_run_spec():
     assert specs['pkg'].dx == (('their_pkg', 'their_node'),)
     for spec in specs.values():
         assert spec.wall_timeout_s == 100.0 and spec.domain_id == 9 and spec.force
+    # the engine: in process where every node is ours, else the graph; or one for all
+    engines = {c.name: campaign.engine_for(c) for c in campaign.configurations}
+    assert engines == {'loop_qed': 'inprocess', 'loop_both': 'inprocess', 'theirs': 'graph',
+                       'pkg': 'graph'}
+    for name, engine in engines.items():
+        config = campaign.configuration(name)
+        assert run_spec(config, 's.yaml', 'out', 9, engine=engine).engine == engine
+    forced = campaign_from_mapping({**data, 'engine': 'graph'})
+    assert {forced.engine_for(c) for c in forced.configurations} == {'graph'}
+    assert forced.campaign_id == campaign.campaign_id, 'the engine changes no record'
+    with pytest.raises(CampaignError, match='engine'):
+        campaign_from_mapping({**data, 'engine': 'fast'})
 
 
 def test_the_readme_says_the_format_true():

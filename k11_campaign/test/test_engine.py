@@ -14,7 +14,7 @@ from campaign_testkit import WAYPOINTS, base, write_run_folder
 from test_scores import expected_dx
 
 from k11_campaign.campaign_file import campaign_from_mapping
-from k11_campaign.engine import ENGINE_GRAPH, EXIT_EXCEPTION, LocalExecutor, run_campaign
+from k11_campaign.engine import EXIT_EXCEPTION, LocalExecutor, run_campaign
 from k11_campaign.generator import draw_scenario
 from k11_campaign.store import STATUS_FAILED, STATUS_OK, ResultStore
 from k11_core.rover.scenario import load_scenario
@@ -74,7 +74,7 @@ def test_failures_are_recorded_and_retried_and_never_stop_the_campaign(tmp_path)
     assert len(runs) == c.scenarios * 2
     for row in runs:
         i, name = row['scenario_index'], row['configuration']
-        assert row['engine'] == ENGINE_GRAPH
+        assert row['engine'] == c.engine_for(c.configuration(name))
         if i % 7 == 4:
             assert row['status'] == STATUS_FAILED and row['exit_code'] == EXIT_EXCEPTION
             assert 'could not start' in row['reason'] and row['attempts'] == 2

@@ -64,6 +64,7 @@ class Recorder(RunLog):
         self.progress: Optional[MissionProgress] = None
         self.truth: Optional[GroundTruth] = None
         self.acks: Dict[str, int] = {}
+        self.ack_counts: Dict[str, Dict[str, int]] = {}   # each participant's last SyncAck
         self._pace_origin: Optional[Tuple[float, float]] = None   # (wall, t) of block 1
         # Only the simulator's sequence of blocks (from 0, one after another) is taken;
         # another publisher's SyncBlock is logged, ignored and counted (sync_intrusions).
@@ -192,7 +193,26 @@ class Recorder(RunLog):
         return self.sync.last_refusal
 
     def on_ack(self, msg: SyncAck) -> None:
-        self.acks[msg.participant] = int(msg.index)
+        if int(msg.index) >= self.acks.get(msg.participant, -1):
+            self.acks[msg.participant] = int(msg.index)
+            self.ack_counts[msg.participant] = dict(zip(msg.topics, (int(n) for n in
+                                                                     msg.published_counts)))
+
+    RECORDED = (topics.DIAGNOSIS, topics.PROGNOSIS, topics.PLAN)
+
+    def drained(self) -> bool:
+        """Once the run ended at block k: every other participant has acknowledged block k
+        and every diagnosis, prognosis and plan its acknowledgement counts is in. What the
+        others published while handling the last block is then in the record on every run
+        (the in-process engine records it too, k11_inprocess.engine)."""
+        k = self.block_index
+        others = [p for p in self.sync.last_block_participants if p != RECORDER]
+        if any(self.acks.get(p, -1) < k for p in others):
+            return False
+        own = self.sync.counter.counts()
+        received = self.sync.gate.received
+        return all(received.get(t, 0) >= own.get(t, 0) + sum(
+            self.ack_counts.get(p, {}).get(t, 0) for p in others) for t in self.RECORDED)
 
     # -- the sync point -----------------------------------------------------------
     def on_block(self, index: int, end_s: float) -> bool:

@@ -6,7 +6,7 @@ controller's estimate beside it, every diagnosis, prognosis and plan (typed reco
 the progress lines of events in simulated-time order, and at every sync block whether
 the run ends (``k11_runner.rules``). The graph's recorder node
 (``k11_runner.recorder_node.Recorder``) is a RunLog fed from messages; the in-process
-engine (``k11_runner.inprocess``) feeds one from the cores directly. Either is what
+engine (``k11_inprocess.engine``) feeds one from the cores directly. Either is what
 ``k11_runner.runner.save_results`` writes into the run folder (its one writer).
 """
 from __future__ import annotations

@@ -89,6 +89,7 @@ if TYPE_CHECKING:
 EXIT_OK, EXIT_USAGE, EXIT_NODE_DIED, EXIT_HUNG, EXIT_WALL_TIMEOUT, EXIT_SAVE_FAILED = \
     0, 2, 3, 4, 5, 6
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGHUP: 130, signal.SIGTERM: 143}
+DRAIN_S = 40.0   # wall s the end waits for the others' last block (a re-plan: <= 30 s)
 DISCOVERY_WAIT_S = 3.5  # wall time to see an existing rover: Fast DDS may take one 3 s
 #                         participant-announcement period to show it
 # A PKG EXE decision maker added to a graph that lacks one is told the mission's time
@@ -301,6 +302,18 @@ def start_hold_text(strangers: GraphWatch) -> str:
 
 
 # -- the run -----------------------------------------------------------------------------
+def _in_process_engine() -> Callable[..., RunResult]:
+    """``k11_inprocess.run_in_process``, found at run time (k11_inprocess depends on this
+    package and on the nodes' packages: importing it here at build time would be a cycle);
+    SpecError when it is not installed."""
+    import importlib
+    try:
+        return importlib.import_module('k11_inprocess.engine').run_in_process
+    except ImportError as exc:
+        raise SpecError(f"engine 'inprocess': the package k11_inprocess is not installed "
+                        f'({exc})') from None
+
+
 def run(spec: RunSpec, stdout: Optional[IO[str]] = None,
         stderr: Optional[IO[str]] = None) -> RunResult:
     """Run ``spec`` through the graph; the header, progress lines and summary go to
@@ -308,8 +321,7 @@ def run(spec: RunSpec, stdout: Optional[IO[str]] = None,
     A bad spec or file, a busy domain or a run folder that cannot be made returns exit
     code 2 with nothing started. Call from the main thread (signal handlers)."""
     if spec.engine == 'inprocess':
-        from .inprocess import run_in_process
-        return run_in_process(spec, stdout, stderr)
+        return _in_process_engine()(spec, stdout, stderr)
     out_stream = stdout if stdout is not None else sys.stdout
     err_stream = stderr if stderr is not None else sys.stderr
 
@@ -435,6 +447,7 @@ def run(spec: RunSpec, stdout: Optional[IO[str]] = None,
                              os.path.join(log_dir, f'{process.label}.log'),
                              process_env(process, env))
         last_print = last_look = -math.inf
+        drain_from: Optional[float] = None
         while not end_reason:
             executor.spin_once(timeout_sec=0.05)
             truth, progress = recorder.truth, recorder.progress
@@ -458,8 +471,14 @@ def run(spec: RunSpec, stdout: Optional[IO[str]] = None,
                     strangers.see_own_graph(node.get_node_names_and_namespaces())
                 if recorder.hold_start and strangers.start_clear():
                     recorder.release_start()     # the domain is this run's: t = 0 may pass
-            if recorder.end_reason:
+            if recorder.end_reason and drain_from is None:
+                drain_from = wall
+            if recorder.end_reason and (recorder.drained() or wall - drain_from > DRAIN_S):
                 end_reason = recorder.end_reason
+                if not recorder.drained():
+                    problem(f'the run ended at t={recorder.block_end_s:g} s, but after '
+                            f'{DRAIN_S:g} s not every participant had acknowledged that block '
+                            '(the record may lack what they published while handling it)')
             elif stop_signal:
                 end_reason = f'interrupted ({signal.Signals(stop_signal[0]).name})'
                 exit_code = EXIT_SIGNAL.get(stop_signal[0], 130)

@@ -145,7 +145,7 @@ class RunSpec:
     engine: str = 'graph'
     """How the run is stepped: 'graph' (every role a process of its own, through the
     middleware and the sync point) or 'inprocess' (the cores of the project's own nodes
-    stepped in this process with the graph's block semantics, ``k11_runner.inprocess``:
+    stepped in this process with the graph's block semantics, ``k11_inprocess.engine``:
     the same records, bit for bit, faster; refused with a third party's node, a bag
     record, attach or no_sync, which need the graph)."""
     command: Tuple[str, ...] = field(default=(), compare=False)

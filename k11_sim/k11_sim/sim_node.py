@@ -128,7 +128,7 @@ def parse_participants(text: str) -> Tuple[str, ...]:
 @dataclass(frozen=True)
 class SimSetup:
     """What the simulator node makes of its parameters (``sim_setup``): also what the
-    in-process engine (``k11_runner.inprocess``) steps."""
+    in-process engine (``k11_inprocess.engine``) steps."""
 
     simulator: Simulator
     rover: RoverParameters

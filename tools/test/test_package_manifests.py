@@ -19,10 +19,12 @@ PACKAGES = {  # package folder -> its Python module folders (code, not tests)
     'k11_px': ['k11_px'],
     'k11_dm': ['k11_dm'],
     'k11_runner': ['k11_runner'],
+    'k11_inprocess': ['k11_inprocess'],
     'k11_campaign': ['k11_campaign'],
 }
 OURS = {'k11_core', 'k11_msgs', 'k11_conversions', 'k11_bags', 'k11_sim', 'k11_lc', 'k11_hw',
-        'k11_dx', 'k11_px', 'k11_dm', 'k11_runner', 'k11_bringup', 'k11_campaign'}
+        'k11_dx', 'k11_px', 'k11_dm', 'k11_runner', 'k11_bringup', 'k11_campaign',
+        'k11_inprocess'}
 ROS = {'rclpy', 'builtin_interfaces', 'std_msgs', 'sensor_msgs', 'nav_msgs', 'diagnostic_msgs',
        'rosgraph_msgs', 'rcl_interfaces', 'lifecycle_msgs', 'ament_index_python', 'std_srvs'}
 # Third-party import name -> the rosdep key a package.xml names it by.
@@ -83,12 +85,14 @@ def test_package_xml_declares_every_import(package_dir):
     assert not missing, f'{package_dir}/package.xml lacks: {missing}'
 
 
-@pytest.mark.parametrize('package_dir', sorted(set(PACKAGES) - {'k11_runner', 'k11_campaign'}))
+@pytest.mark.parametrize('package_dir', sorted(set(PACKAGES) - {'k11_runner', 'k11_campaign',
+                                                                'k11_inprocess'}))
 def test_no_package_the_runner_starts_imports_the_runner(package_dir):
     # k11_runner starts the nodes (k11_runner -> k11_bringup -> their packages): a package
     # importing it back would need a dependency cycle, which colcon refuses. Tools
     # (tools/paper.py) read run folders with k11_runner.folder; packages use k11_core.records.
-    # k11_campaign is above the runner (it starts runs through it; nothing starts it).
+    # k11_campaign and k11_inprocess are above the runner (they start runs through it, or
+    # step one for it; the runner finds the engine at run time; nothing starts them).
     where = imported(package_dir, PACKAGES[package_dir]).get('k11_runner')
     assert where is None, f'{where} imports k11_runner'
 

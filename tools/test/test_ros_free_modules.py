@@ -23,6 +23,7 @@ PACKAGES = {  # package folder -> its Python module folder (code, not tests)
     'k11_dm': 'k11_dm',
     'k11_runner': 'k11_runner',
     'k11_campaign': 'k11_campaign',
+    'k11_inprocess': 'k11_inprocess',
 }
 
 ANYWHERE, IN_FUNCTIONS = 'anywhere', 'only inside functions'
@@ -43,6 +44,9 @@ NODE_MODULES = {
     # The run library: importable without ROS (RunSpec, RunFolder, the graph); run() and
     # domain_is_busy() start rclpy when called.
     'k11_runner.runner': (IN_FUNCTIONS, 'run() joins the graph as the recorder node'),
+    # The in-process engine calls no rclpy: it imports the node modules (inside functions)
+    # for their parameter tables and core factories.
+    'k11_inprocess.engine': (IN_FUNCTIONS, "the nodes' parameter tables and core factories"),
     # k11_conversions is the node glue (docs/ARCHITECTURE.md): messages, QoS, parameters.
     'k11_conversions.convert': (ANYWHERE, 'glue: core types <-> messages'),
     'k11_conversions.fault_service': (ANYWHERE, 'glue: the InjectFault request'),

@@ -13,7 +13,7 @@ values do not, and a reasoner or a record downstream sees the changed value:
 * **the battery power of a sensors batch**, which the decision maker takes without
   building the readings (:func:`bus_power`).
 
-``k11_conversions`` (the messages) and the in-process engine (``k11_runner.inprocess``,
+``k11_conversions`` (the messages) and the in-process engine (``k11_inprocess.engine``,
 no messages) both call these, so both give the same records, bit for bit.
 """
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """What the locomotion controller tells the rest of the graph, and when; and how it takes
 the combined diagnosis (ROS-free: the ``k11_lc`` node and the in-process engine,
-``k11_runner.inprocess``, both follow these rules).
+``k11_inprocess.engine``, both follow these rules).
 
 * :class:`OutputSchedule`: the odometry mirror on its period's grid (t = k * period, so
   a recorder joins it with ground truth on the same grid), the mission progress at every

@@ -1,6 +1,6 @@
 """The in-process engine: the cores of the project's own nodes stepped in one process, with
 the graph's block semantics and without the middleware (``RunSpec(engine='inprocess')``,
-``./k11 mission --engine inprocess``).
+``./k11 mission --engine inprocess``; ``k11_runner.run`` finds it at run time).
 
 It reads the same graph as the graph engine (``runner.build_graph``: the launch file, the
 run's arguments, the role replacements) and gives every node of it the parameters its
@@ -32,13 +32,13 @@ Values cross between cores the way the messages carry them (``k11_core.wire``: s
 same rules (:func:`diagnosis_record_of`, :func:`prognosis_record_of`,
 :func:`plan_record_of` equal ``k11_conversions.records`` of the node's message). So the
 same seed gives the same records as the graph, bit for bit
-(``k11_runner/test/test_inprocess.py``). Where several diagnosers publish in one block,
+(``k11_inprocess/test/test_engine.py``). Where several diagnosers publish in one block,
 the others take their messages in the graph's process order (on the graph that order is
 the middleware's).
 
 It runs only the project's own nodes: a third party's node, a bag recorder, ``attach``
 and ``no_sync`` need the graph (one line, exit code 2). ``run_info.json``'s ``cpu_s``
-gives the CPU time of each core (the CPU budget per node, ``k11_runner/README.md``).
+gives the CPU time of each core (the CPU budget per node, ``k11_inprocess/README.md``).
 
 Only the node modules import ROS; this module imports them for their parameter tables
 and core factories and never calls rclpy.
@@ -75,12 +75,10 @@ from k11_core.wire import (
     yaw_from_quaternion,
     yaw_quaternion,
 )
-
-from .graph import Graph, ProcessSpec, command_line
-from .runlog import RECORDER, RecorderSettings, RunLog
+from k11_runner.graph import Graph, ProcessSpec, command_line
+from k11_runner.runlog import RECORDER, RecorderSettings, RunLog
 
 ENGINE = 'inprocess'
-RUNNER_PLANNER = 'mission_runner/shortest_tour'   # k11_conversions.plans.RUNNER_PLANNER
 
 # (package, executable) -> the kind of node the engine steps
 NODES = {('k11_sim', 'sim_lc'): 'sim_lc', ('k11_dx', 'qed_node'): 'dx',
@@ -658,6 +656,7 @@ class Engine:
                 outs += member.take_goals(goals)
                 planned = True
         if not planned and not settings.decision_maker:
+            from k11_conversions.plans import RUNNER_PLANNER
             from k11_core.plan import plan_from_mission
             plan = _wire_waypoints(plan_from_mission(settings.mission, list(settings.order),
                                                      settings.speed_m_s))
@@ -714,12 +713,18 @@ def run_in_process(spec: Any, stdout: Optional[IO[str]] = None,
     """``runner.run`` with ``spec.engine == 'inprocess'``: the same run folder (records,
     summary, figures, ``run_info.json`` with ``engine`` and the CPU time per core)."""
     from k11_core.mission import shortest_open_tour
-
-    from . import progress as lines
-    from .folder import create_run_folder
-    from .rules import executed_plan
-    from .runner import EXIT_OK, EXIT_USAGE, PREFIX, RunResult, build_graph, save_results
-    from .spec import SpecError
+    from k11_runner import progress as lines
+    from k11_runner.folder import create_run_folder
+    from k11_runner.rules import executed_plan
+    from k11_runner.runner import (
+        EXIT_OK,
+        EXIT_USAGE,
+        PREFIX,
+        RunResult,
+        build_graph,
+        save_results,
+    )
+    from k11_runner.spec import SpecError
     out_stream = stdout if stdout is not None else sys.stdout
     err_stream = stderr if stderr is not None else sys.stderr
 
