@@ -19,7 +19,7 @@ controller) with both engines, --repeat times in turn (the order alternating), a
     ./k11 exec python k11_inprocess/benchmarks/bench_engines.py --sim-time 1800 --repeat 2
     ./k11 exec python k11_inprocess/benchmarks/bench_engines.py --sim-time 0   # whole mission
 
-Figures and their ranges over several runs: k11_inprocess/BENCHMARKS.md.
+Figures and their ranges over several runs: docs/BENCHMARKS.md.
 """
 import argparse
 import filecmp
