@@ -89,6 +89,11 @@ def parse_args(argv: Sequence[str]) -> argparse.Namespace:
                         'runs: none (default: no diagnoser changes the plant, so no score '
                         'depends on who else is in the graph), one name (e.g. qed: its '
                         'diagnoses drive the controller for every diagnoser scored), or all')
+    p.add_argument('--engine', choices=('auto', 'graph', 'inprocess'), default='auto',
+                   help='how each scenario runs: auto (default) = in process when every '
+                        'diagnoser is ours (QED, MMAE, the oracle) and neither --no-sync nor '
+                        '--pace is given, else through the graph; the same records either '
+                        'way (k11_inprocess/README.md)')
     p.add_argument('--pace', type=float, default=None, metavar='X',
                    help='simulated time at most X times real time (default: unlimited; with '
                         "--no-sync the runner's 10x)")
@@ -194,9 +199,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         on a busy one never meets another job's), wrapping over the valid ids."""
         return domains[(domains.index(base_domain) + 4 * k) % len(domains)]
 
+    engine = args.engine
+    if engine == 'auto':
+        engine = runner.engine_for(diagnosers, args.no_sync, args.pace)
+    if engine == 'inprocess' and args.bags is None and (args.no_sync or args.pace is not None):
+        print('dx_score: --engine inprocess: --no-sync and --pace need the graph',
+              file=sys.stderr)
+        return 2
     print(f"dx-score: set '{set_name}' ({len(chosen)} scenario(s)), diagnosers "
-          f"{', '.join(f'{lb} = {c}' for lb, c in zip(labels, commands))}; out {out}",
-          flush=True)
+          f"{', '.join(f'{lb} = {c}' for lb, c in zip(labels, commands))}; "
+          f"{'bags' if args.bags is not None else 'engine ' + engine}; out {out}", flush=True)
 
     def one(k_sc):
         k, sc = k_sc
@@ -214,7 +226,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                                   diagnosers, args.oracle, job_domain(k),
                                   args.max_sim_time, args.wall_timeout,
                                   no_sync=args.no_sync, pace=args.pace,
-                                  lc_diagnosers=args.lc_diagnosers)
+                                  lc_diagnosers=args.lc_diagnosers, engine=engine)
         print(f'  {sc.name}: exit {res.exit_code}, {len(res.records)} diagnoses, '
               f'{res.wall_s:.0f} s wall', flush=True)
         return sc, res
@@ -267,7 +279,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             problems.append(f'timing diagram not drawn: {exc}')
     follows = None if args.bags is not None else args.lc_diagnosers
     text = report.markdown(set_name, set_description, scores, list(costs.values()), pngs,
-                           controller_follows=follows)
+                           controller_follows=follows,
+                           engine='graph' if args.bags is not None else engine)
     with open(os.path.join(out, 'scorecard.md'), 'w', encoding='utf-8') as handle:
         handle.write(text)
     with open(os.path.join(out, 'scorecard.csv'), 'w', encoding='utf-8') as handle:

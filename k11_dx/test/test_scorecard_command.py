@@ -2,7 +2,7 @@
 or decision maker changing the drive), each as the runner names it."""
 import sys
 
-from k11_dx.scorecard.runner import build_command
+from k11_dx.scorecard.runner import build_command, engine_for
 
 
 def test_the_scorecard_runs_only_the_diagnosers_on_the_bare_graph():
@@ -27,6 +27,17 @@ def test_no_sync_and_pace_reach_the_runner_and_only_when_asked():
     # the oracle alone: nothing outside the sync point
     assert '--no-sync' not in build_command('/tmp/s.yaml', '/tmp/out', [], 0.5, 42,
                                             no_sync=True)
+
+
+def test_the_engine_is_in_process_only_when_every_diagnoser_is_ours():
+    ours = [('k11_dx', 'qed_node'), ['k11_dx', 'mmae_node']]
+    assert engine_for(ours) == 'inprocess' and engine_for([]) == 'inprocess'   # the oracle
+    assert engine_for(ours + ['python3 my_dx.py']) == 'graph'
+    assert engine_for([('their_pkg', 'qed_node')]) == 'graph'
+    assert engine_for(ours, no_sync=True) == 'graph' and engine_for(ours, pace=5.0) == 'graph'
+    cmd = build_command('/tmp/s.yaml', '/tmp/out', ours, None, 42, engine='inprocess')
+    assert cmd[cmd.index('--engine') + 1] == 'inprocess'
+    assert '--engine' not in build_command('/tmp/s.yaml', '/tmp/out', ours, None, 42)
 
 
 def test_dx_score_refuses_no_sync_with_bags_and_a_bad_pace(tmp_path):

@@ -8,6 +8,8 @@ controller) with both engines, --repeat times in turn (the order alternating), a
 * per engine: wall time, real-time factor (simulated s per wall s), and the graph's wall
   over the in-process engine's for the same round (the like-for-like figure on a shared
   machine);
+* with --bare, the bare graph (simulator + controller + recorder) in the same rounds, and
+  the loop's wall over the bare graph's (the issue's loop-to-bare ratio, goal <= 1.5);
 * whether the two gave the same records (run.npz and the three .jsonl files, byte for
   byte);
 * **the CPU budget per node**: for each process of the graph, CPU ms per simulated second,
@@ -37,14 +39,14 @@ CORES = {'sim_lc': ('k11_sim', 'k11_lc'), 'k11_dx': ('k11_dx',),
          'k11_recorder': ('k11_recorder',)}
 
 
-def one_run(engine, args, domain_id, where):
-    out = os.path.join(where, f'{engine}')
+def one_run(engine, args, domain_id, where, bare=False):
+    out = os.path.join(where, f'{engine}' + ('_bare' if bare else ''))
     cmd = [sys.executable, '-m', 'k11_runner', '--engine', engine, '--out', out, '--quiet',
            '--scenario', args.scenario, '--domain-id', str(domain_id),
            '--wall-timeout', '7200']
     if args.sim_time > 0:
         cmd += ['--max-sim-time', str(args.sim_time)]
-    if args.no_loop:
+    if args.no_loop or bare:
         cmd.append('--no-loop')
     result = subprocess.run(cmd, capture_output=True, text=True)
     if result.returncode != 0:
@@ -61,16 +63,21 @@ def main():
     ap.add_argument('--scenario', default='parasitic_load')
     ap.add_argument('--no-loop', action='store_true', help='the bare graph')
     ap.add_argument('--repeat', type=int, default=1)
+    ap.add_argument('--bare', action='store_true',
+                    help='also the bare graph each round: the loop / bare wall ratio')
     ap.add_argument('--domain-id', type=int, default=1 + os.getpid() % 100)
     args = ap.parse_args()
     rows = {'graph': [], 'inprocess': []}
-    ratios, same, budgets = [], [], []
+    ratios, same, budgets, bare_ratios = [], [], [], []
     for k in range(args.repeat):
         order = ('graph', 'inprocess') if k % 2 == 0 else ('inprocess', 'graph')
         with tempfile.TemporaryDirectory(prefix='k11-bench-engines-') as where:
             done = {}
             for engine in order:
                 done[engine] = one_run(engine, args, args.domain_id, where)
+            if args.bare and not args.no_loop:
+                _, b = one_run('graph', args, args.domain_id, where, bare=True)
+                bare_ratios.append(done['graph'][1]['wall_time_s'] / b['wall_time_s'])
             (g_out, g), (p_out, p) = done['graph'], done['inprocess']
             same.append(all(filecmp.cmp(os.path.join(g_out, f), os.path.join(p_out, f),
                                         shallow=False) for f in RECORDS))
@@ -96,6 +103,9 @@ def main():
               f'{min(rtf):7.0f}-{max(rtf):7.0f}x')
     print(f'  graph / in-process wall, per round: {", ".join(f"{r:.1f}" for r in ratios)} '
           f'(median {statistics.median(ratios):.1f})')
+    if bare_ratios:
+        print(f'  loop / bare graph wall, per round: '
+              f'{", ".join(f"{r:.2f}" for r in bare_ratios)} (goal <= 1.5)')
     print(f'  same records (run.npz, diagnoses, prognoses, plans): '
           f'{", ".join("yes" if s else "NO" for s in same)}')
     print('  CPU budget per node, ms per simulated s (last round): graph process = algorithm '

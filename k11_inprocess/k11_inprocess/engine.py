@@ -32,7 +32,7 @@ Values cross between cores the way the messages carry them (``k11_core.wire``: s
 same rules (:func:`diagnosis_record_of`, :func:`prognosis_record_of`,
 :func:`plan_record_of` equal ``k11_conversions.records`` of the node's message). So the
 same seed gives the same records as the graph, bit for bit
-(``k11_inprocess/test/test_engine.py``). Where several diagnosers publish in one block,
+(``k11_inprocess/test/test_inprocess_engine.py``). Where several diagnosers publish in one block,
 the others take their messages in the graph's process order (on the graph that order is
 the middleware's).
 

@@ -211,9 +211,11 @@ def _table(rows: Sequence[Dict[str, str]]) -> List[str]:
 
 def markdown(set_name: str, description: str, scores: Sequence[ScenarioScore],
              costs: Sequence[ProcessCost] = (), pngs: Optional[Dict[str, str]] = None,
-             controller_follows: Optional[str] = None) -> str:
+             controller_follows: Optional[str] = None, engine: str = 'graph') -> str:
     """The scorecard. ``controller_follows``: the diagnosers the locomotion controller
-    acted on in the scored runs (said in the report; None: not a live run, e.g. bags)."""
+    acted on in the scored runs (said in the report; None: not a live run, e.g. bags).
+    ``engine``: how the runs were stepped ('graph', or 'inprocess': the costs are then
+    each diagnoser's core alone, without its node's middleware share)."""
     lines = [f"# DX scorecard — scenario set '{set_name}'", '']
     if description:
         lines += [description, '']
@@ -242,6 +244,11 @@ def markdown(set_name: str, description: str, scores: Sequence[ScenarioScore],
     lines += _table(summary_rows(scores))
     if costs:
         lines += ['', '## Cost per process (DXC: CPU and memory)', '']
+        if engine == 'inprocess':
+            lines += ['The runs were stepped by the in-process engine (`--engine inprocess`, '
+                      "the same records as the graph): the CPU is each diagnoser's core alone, "
+                      "without its node's share of the middleware; memory is not measured per "
+                      'core.', '']
         lines += _table([{'process': c.label, 'command': f'`{c.command}`',
                           'runs': str(c.runs), 'mean CPU per run, s': _t(c.mean_cpu_s),
                           'CPU per simulated hour, s': _t(c.cpu_per_sim_hour_s),

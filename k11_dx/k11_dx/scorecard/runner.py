@@ -63,7 +63,8 @@ def build_command(scenario_file: str, out: str, diagnosers: Sequence[Diagnoser],
                   oracle_delay_s: Optional[float], domain_id: int,
                   max_sim_time_s: Optional[float] = None, wall_timeout_s: float = 1800.0,
                   extra: Sequence[str] = (), no_sync: bool = False,
-                  pace: Optional[float] = None, lc_diagnosers: str = 'none') -> List[str]:
+                  pace: Optional[float] = None, lc_diagnosers: str = 'none',
+                  engine: str = 'graph') -> List[str]:
     # --no-loop: the diagnosers under test only (no prognoser or decision maker re-planning
     # the drive), the runner's fixed tour at the scenario's speed, as the paper scores DX.
     # The runner is the installed k11_runner package, run as a module. The controller acts
@@ -82,14 +83,29 @@ def build_command(scenario_file: str, out: str, diagnosers: Sequence[Diagnoser],
         cmd += ['--no-sync', 'dx']
     if pace is not None:
         cmd += ['--pace', repr(float(pace))]
+    if engine != 'graph':
+        cmd += ['--engine', engine]
     return cmd + list(extra)
+
+
+OUR_DIAGNOSERS = (('k11_dx', 'qed_node'), ('k11_dx', 'mmae_node'))
+
+
+def engine_for(diagnosers: Sequence[Diagnoser], no_sync: bool = False,
+               pace: Optional[float] = None) -> str:
+    """'inprocess' when every diagnoser is ours (QED, MMAE; the oracle always is) and the
+    runs need nothing of the graph (no_sync, a pace), else 'graph' (k11_inprocess: the same
+    records either way)."""
+    ours = all(not isinstance(d, str) and tuple(d) in OUR_DIAGNOSERS for d in diagnosers)
+    return 'inprocess' if ours and not no_sync and pace is None else 'graph'
 
 
 def run_scenario(name: str, scenario_file: str, out: str, diagnosers: Sequence[Diagnoser],
                  oracle_delay_s: Optional[float], domain_id: int,
                  max_sim_time_s: Optional[float] = None, wall_timeout_s: float = 1800.0,
                  extra: Sequence[str] = (), domain_retries: int = 3, no_sync: bool = False,
-                 pace: Optional[float] = None, lc_diagnosers: str = 'none') -> RunResult:
+                 pace: Optional[float] = None, lc_diagnosers: str = 'none',
+                 engine: str = 'graph') -> RunResult:
     """Run one scenario; a ROS domain found busy is retried on the next ids."""
     import time
     start = time.monotonic()
@@ -97,7 +113,7 @@ def run_scenario(name: str, scenario_file: str, out: str, diagnosers: Sequence[D
         domain = domain_id + attempt
         cmd = build_command(scenario_file, out, diagnosers, oracle_delay_s, domain,
                             max_sim_time_s, wall_timeout_s, extra, no_sync, pace,
-                            lc_diagnosers)
+                            lc_diagnosers, engine)
         try:
             proc = subprocess.run(cmd, capture_output=True, text=True,
                                   timeout=wall_timeout_s + 120.0)
