@@ -105,7 +105,10 @@ def markdown(store: ResultStore, seed: int = 1, figures: Sequence[str] = ()) -> 
         pc = [r for r in px if r['configuration'] == name and r['scored_predictions']]
         mc = [r for r in dm if r['configuration'] == name]
         lc = [r for r in runs_ok if r['configuration'] == name]
+        engines = sorted({str(r.get('engine')) for r in runs if r['configuration'] == name})
         out += [f'## {name}', '',
+                f'* ran through: {", ".join(engines) or "nothing yet"} (the engine of each '
+                "run is its store row's `engine`; both give the same records)",
                 f'* diagnoser judged: {first_dx.get(name, "none")}',
                 f'* detection rate: {_est(fx, _flag("detected"), seed)}',
                 f'* correct-unique isolation: {_est(fx, _flag("correct_unique"), seed)}',
