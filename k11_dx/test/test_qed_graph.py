@@ -25,7 +25,7 @@ def test_qed_meets_the_paper_goals_through_the_graph(tmp_path, ros_domain_id, sc
     result = subprocess.run(
         [sys.executable, DX_SCORE, '--set', 'paper', '--only', scenario, '--max-sim-time',
          '105', '--dx', 'k11_dx', 'qed_node', '--out', str(out), '--lc-diagnosers', 'qed',
-         '--domain-id', str(ros_domain_id)],
+         '--domain-id', str(ros_domain_id), '--engine', 'graph'],
         capture_output=True, text=True, timeout=400)
     assert result.returncode == 0, result.stdout + result.stderr
     row = next(csv.DictReader((out / 'scorecard.csv').open()))

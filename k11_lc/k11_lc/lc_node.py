@@ -270,7 +270,13 @@ class LcNode(Node):
         """Hand the book's combined result to the controller, logging what changed."""
         log = self.get_logger()
         for level, line in apply_book(self.lc, self.book):
-            getattr(log, level)(line)
+            # one call site per severity: rclpy refuses a call site that changes it
+            if level == 'error':
+                log.error(line)
+            elif level == 'warning':
+                log.warning(line)
+            else:
+                log.info(line)
 
     def _on_stale_timer(self) -> None:
         now = self._now_s()
