@@ -90,9 +90,22 @@ if [ "$(cat "$STAMP" 2>/dev/null)" != "$REQ_HASH" ]; then
   echo "$REQ_HASH" > "$STAMP"
 fi
 
+# --- 2b. a browser for the ground station's browser tests (k11_gs) --------------------
+# Playwright drives Debian's chromium (its own browser download is not used). Where it
+# cannot be installed (no apt-get, not root, K11_SKIP_BROWSER=1) those tests skip, saying so.
+if ! command -v chromium >/dev/null 2>&1 && [ "${K11_SKIP_BROWSER:-0}" != 1 ]; then
+  if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
+    log "installing Debian's chromium (the ground station's browser tests)"
+    { apt-get update -qq && apt-get install -y -qq chromium >/dev/null; } \
+      || log "chromium could not be installed: the ground station's browser tests will skip"
+  else
+    log "no chromium here and no root apt-get: the ground station's browser tests will skip"
+  fi
+fi
+
 # --- 3. colcon build --------------------------------------------------------------
 PACKAGES=(src/k11_core k11_msgs k11_conversions)
-for pkg in k11_bags k11_sim k11_hw k11_dx k11_px k11_dm k11_lc k11_bringup k11_runner k11_campaign; do
+for pkg in k11_bags k11_sim k11_hw k11_dx k11_px k11_dm k11_lc k11_bringup k11_runner k11_campaign k11_gs; do
   # K11_SKIP_PACKAGES="k11_hw ..." leaves a package under construction out.
   case " ${K11_SKIP_PACKAGES:-} " in *" $pkg "*) continue;; esac
   [ -f "$K11_ROOT/$pkg/package.xml" ] && PACKAGES+=("$pkg")

@@ -41,6 +41,8 @@ STD_ODOM_TRUTH = f'{NS}/std/odom_truth'
 INJECT_FAULT = f'{NS}/inject_fault'
 CLEAR_FAULTS = f'{NS}/clear_faults'
 PREDICT_PLANS = f'{NS}/predict_plans'
+MANUAL_CMD = f'{NS}/manual_cmd'
+SIM_PAUSE = f'{NS}/sim/pause'
 
 SYNC_INPUTS = (SYNC_BLOCK,)
 """What every sync participant subscribes to besides its inputs."""
@@ -63,11 +65,11 @@ _ROWS = (
     RoleTopics('sim', 'k11_sim',
                (CLOCK, SENSORS, SENSORS_BATCH, SYNC_BLOCK, GROUND_TRUTH, *STD_MIRRORS,
                 STD_ODOM_TRUTH),
-               (WHEEL_CMD, SYNC_ACK), (INJECT_FAULT, CLEAR_FAULTS),
+               (WHEEL_CMD, SYNC_ACK), (INJECT_FAULT, CLEAR_FAULTS, SIM_PAUSE),
                what='the simulator'),
     RoleTopics('lc', 'k11_lc',
                (WHEEL_CMD, VEHICLE_STATE, STD_ODOM_ESTIMATE, MISSION_PROGRESS),
-               (SENSORS, PLAN, DIAGNOSIS, MISSION_GOALS, CLOCK),
+               (SENSORS, PLAN, DIAGNOSIS, MISSION_GOALS, CLOCK, MANUAL_CMD),
                what='the locomotion controller'),
     RoleTopics('dx', 'k11_dx', (DIAGNOSIS, DIAGNOSTICS, SYNC_ACK),
                (SENSORS, SENSORS_BATCH, WHEEL_CMD, CLOCK, *SYNC_INPUTS),
@@ -93,6 +95,10 @@ _ROWS = (
                what='the bag recorder'),
     RoleTopics('bridge', 'k11_hw_bridge', (SENSORS, DIAGNOSTICS, *STD_MIRRORS),
                (WHEEL_CMD,), (INJECT_FAULT, CLEAR_FAULTS), what="the real rover's CAN bridge"),
+    RoleTopics('gs', 'k11_gs', (MANUAL_CMD,),
+               (CLOCK, SENSORS, SENSORS_BATCH, GROUND_TRUTH, STD_ODOM_ESTIMATE, MISSION_GOALS,
+                PLAN, DIAGNOSIS, PROGNOSIS, MISSION_PROGRESS),
+               calls=(INJECT_FAULT, CLEAR_FAULTS, SIM_PAUSE), what='the ground station'),
 )
 ROLES: Dict[str, RoleTopics] = {row.role: row for row in _ROWS}
 """role -> its row of the topic map."""
@@ -100,7 +106,7 @@ ROLES: Dict[str, RoleTopics] = {row.role: row for row in _ROWS}
 RUN_READS: FrozenSet[str] = frozenset(
     (CLOCK, SENSORS, SENSORS_BATCH, SYNC_BLOCK, SYNC_ACK, WHEEL_CMD, GROUND_TRUTH,
      VEHICLE_STATE, MISSION_GOALS, PLAN, DIAGNOSIS, PROGNOSIS, MISSION_PROGRESS,
-     STD_ODOM_ESTIMATE))
+     STD_ODOM_ESTIMATE, MANUAL_CMD))
 """The topics a simulated run reads (some node of the run subscribes to each): a publisher
 on one of them can change the run. ``/diagnostics`` and the ``/k11/std/`` mirrors other
 than the estimate are for tools only."""

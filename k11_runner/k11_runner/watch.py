@@ -90,7 +90,8 @@ RUNNER_NODE = 'k11_mission_runner'
 PROBE_NODE = 'k11_domain_probe'
 _STAMPED = re.compile(rf'^({RUNNER_NODE}|{PROBE_NODE})_(\d+)_(\d+)$')
 
-LABEL_ROLES = (('k11_dx_oracle', 'oracle'), ('k11_bag_recorder', 'bag_recorder'))
+LABEL_ROLES = (('k11_dx_oracle', 'oracle'), ('k11_bag_recorder', 'bag_recorder'),
+               ('k11_gs', 'gs'))
 """Process labels of the runner's added processes and their roles."""
 EXECUTABLE_NODES: Dict[Tuple[str, str], Tuple[Tuple[str, str], ...]] = {
     # (package, executable) -> its nodes' default (name, role); one entry = renameable
@@ -104,6 +105,7 @@ EXECUTABLE_NODES: Dict[Tuple[str, str], Tuple[Tuple[str, str], ...]] = {
     ('k11_dm', 'dm_node'): (('k11_dm', 'dm'),),
     ('k11_bags', 'bag_record'): (('k11_bag_recorder', 'bag_recorder'),),
     ('k11_hw', 'bridge_node'): (('k11_hw_bridge', 'bridge'),),
+    ('k11_gs', 'gs_node'): (('k11_gs', 'gs'),),
 }
 
 

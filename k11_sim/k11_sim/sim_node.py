@@ -39,6 +39,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import BatteryState, Imu, JointState, MagneticField, NavSatFix
+from std_srvs.srv import SetBool
 
 from k11_conversions import topics
 from k11_conversions.convert import (
@@ -239,6 +240,9 @@ class SimNode(Node):
         self.create_subscription(SyncAck, topics.SYNC_ACK, self._on_ack, topics.SYNC_READER_QOS)
         self.create_service(InjectFault, topics.INJECT_FAULT, self._on_inject_fault)
         self.create_service(ClearFaults, topics.CLEAR_FAULTS, self._on_clear_faults)
+        # Pause (the ground station, issue 28): no new block (blocks mode) or step starts.
+        self._paused = False
+        self.create_service(SetBool, topics.SIM_PAUSE, self._on_pause)
 
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_publish_wall = time.monotonic()
@@ -311,6 +315,20 @@ class SimNode(Node):
                          response: ClearFaults.Response) -> ClearFaults.Response:
         return answer_clear_faults(request, response, self.sim.clear_faults, self.get_logger())
 
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response
+                  ) -> SetBool.Response:
+        """data true: hold simulated time after the block (or step) under way; false:
+        go on. Pausing changes when blocks run, never what they hold."""
+        was, self._paused = self._paused, bool(request.data)
+        response.success = True
+        response.message = (f"{'paused' if self._paused else 'resumed'} at "
+                            f't={self.sim.t_s:.2f} s' + ('' if was != self._paused
+                                                         else ' (already)'))
+        self.get_logger().info(f'pause: {response.message}')
+        if not self._paused:
+            self._maybe_run_block()
+        return response
+
     # -- sync blocks ----------------------------------------------------------
     def _on_ack(self, msg: SyncAck) -> None:
         counts = dict(zip(msg.topics, (int(n) for n in msg.published_counts)))
@@ -355,7 +373,7 @@ class SimNode(Node):
         return None
 
     def _maybe_run_block(self) -> None:
-        if self._cfg['time_mode'] != 'blocks' or self._finished:
+        if self._cfg['time_mode'] != 'blocks' or self._finished or self._paused:
             return
         if not self._inputs_complete():
             now = time.monotonic()
@@ -422,6 +440,8 @@ class SimNode(Node):
         if self._finished:
             return
         blocks = self._cfg['time_mode'] == 'blocks'
+        if self._paused and not blocks:
+            return   # paused: time holds (in blocks mode the block under way completes)
         t_s = self.sim.t_s
         if blocks:
             reading = self._publish_sample(t_s)

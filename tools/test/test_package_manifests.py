@@ -20,11 +20,13 @@ PACKAGES = {  # package folder -> its Python module folders (code, not tests)
     'k11_dm': ['k11_dm'],
     'k11_runner': ['k11_runner'],
     'k11_campaign': ['k11_campaign'],
+    'k11_gs': ['k11_gs'],
 }
 OURS = {'k11_core', 'k11_msgs', 'k11_conversions', 'k11_bags', 'k11_sim', 'k11_lc', 'k11_hw',
-        'k11_dx', 'k11_px', 'k11_dm', 'k11_runner', 'k11_bringup', 'k11_campaign'}
+        'k11_dx', 'k11_px', 'k11_dm', 'k11_runner', 'k11_bringup', 'k11_campaign', 'k11_gs'}
 ROS = {'rclpy', 'builtin_interfaces', 'std_msgs', 'sensor_msgs', 'nav_msgs', 'diagnostic_msgs',
-       'rosgraph_msgs', 'rcl_interfaces', 'lifecycle_msgs', 'ament_index_python', 'std_srvs'}
+       'rosgraph_msgs', 'rcl_interfaces', 'lifecycle_msgs', 'ament_index_python', 'std_srvs',
+       'geometry_msgs'}
 # Third-party import name -> the rosdep key a package.xml names it by.
 THIRD_PARTY = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-yaml',
                'numba': 'python3-numba', 'matplotlib': 'python3-matplotlib',
@@ -34,7 +36,10 @@ THIRD_PARTY = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'pyth
                'rosbags': 'python3-rosbags-pip', 'ruamel': 'python3-rosbags-pip',
                'lz4': 'python3-rosbags-pip', 'backports': 'python3-rosbags-pip',
                'compression': 'python3-rosbags-pip',
-               'duckdb': 'python3-duckdb-pip', 'ray': 'python3-ray-pip'}
+               'duckdb': 'python3-duckdb-pip', 'ray': 'python3-ray-pip',
+               # the ground station's web stack (k11_gs)
+               'fastapi': 'python3-fastapi-pip', 'uvicorn': 'python3-uvicorn-pip',
+               'websockets': 'python3-websockets-pip'}
 
 
 def declared(package_dir, kinds=('depend', 'exec_depend')):

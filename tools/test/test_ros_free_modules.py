@@ -23,6 +23,7 @@ PACKAGES = {  # package folder -> its Python module folder (code, not tests)
     'k11_dm': 'k11_dm',
     'k11_runner': 'k11_runner',
     'k11_campaign': 'k11_campaign',
+    'k11_gs': 'k11_gs',
 }
 
 ANYWHERE, IN_FUNCTIONS = 'anywhere', 'only inside functions'
@@ -40,6 +41,7 @@ NODE_MODULES = {
     'k11_bags.replay_node': (ANYWHERE, 'the bag replay node (bag_replay)'),
     'k11_runner.recorder_node': (ANYWHERE, "the runner's recorder node"),
     'k11_runner.standin_node': (ANYWHERE, 'the stand-in DX / PX / DM nodes'),
+    'k11_gs.gs_node': (ANYWHERE, 'the ground station node (its web app is ROS-free)'),
     # The run library: importable without ROS (RunSpec, RunFolder, the graph); run() and
     # domain_is_busy() start rclpy when called.
     'k11_runner.runner': (IN_FUNCTIONS, 'run() joins the graph as the recorder node'),
