@@ -73,7 +73,8 @@ def create_app(state: GsState, backend: ControlBackend, token: str, static_dir: 
     limits = limits if limits is not None else DriveLimits()
     app = FastAPI(title='K11 ground station', docs_url=None, redoc_url=None,
                   openapi_url=None)
-    app.mount('/static', StaticFiles(directory=static_dir), name='static')
+    # follow_symlink: a --symlink-install share links each file to the build tree.
+    app.mount('/static', StaticFiles(directory=static_dir, follow_symlink=True), name='static')
     index = os.path.join(static_dir, 'index.html')
     counter = {'n': 0}
 

@@ -153,8 +153,8 @@ class GsState:
         self._event_seq = 0
         self.true_path = DecimatedSeries(path_capacity)
         self.est_path = DecimatedSeries(path_capacity)
-        self.battery_series = DecimatedSeries(series_capacity)
-        self.motor_series = DecimatedSeries(series_capacity)
+        self.battery_series = DecimatedSeries(series_capacity, 0.5)
+        self.motor_series = DecimatedSeries(series_capacity, 0.5)
         self.rul_series: Dict[str, DecimatedSeries] = {}
         self._faults_seen: Tuple[str, ...] = ()
         self._reached_seen = 0

@@ -36,7 +36,7 @@ FIELDS = {'scenario': 'scenario', 'loop': 'loop', 'mission': 'mission', 'speed':
           'oracle_diagnosis': 'oracle_delay_s', 'graph': 'graph', 'dx': 'dx', 'px': 'px',
           'dm': 'dm', 'no_sync': 'no_sync', 'pace': 'max_real_time_factor', 'record': 'record',
           'record_topics': 'record_topics', 'record_storage': 'record_storage',
-          'quiet': 'quiet', 'attach': 'attach'}
+          'quiet': 'quiet', 'attach': 'attach', 'gs': 'gs', 'gs_port': 'gs_port'}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -131,6 +131,12 @@ def parser() -> argparse.ArgumentParser:
                    help='topics to record (default: every topic of the topic map)')
     p.add_argument('--record-storage', choices=STORAGES, help='bag storage (default mcap)')
     p.add_argument('--quiet', action='store_true', help='no progress lines')
+    p.add_argument('--gs', action='store_true',
+                   help='also start the ground station (k11_gs gs_node): a web page of the '
+                        'run on 127.0.0.1, its URL (with the session token) printed; manual '
+                        'drive wants real-time pacing (--pace 1)')
+    p.add_argument('--gs-port', type=int, metavar='PORT',
+                   help="the ground station's port (default 8011; 0: any free one)")
     p.add_argument('--attach', action='store_true',
                    help='start no process: join the graph already running on --domain-id '
                         '(e.g. from ros2 launch k11_bringup loop.launch.yaml) as its recorder '

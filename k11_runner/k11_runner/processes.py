@@ -38,6 +38,17 @@ def recorder_process(bag_dir: str, topics: Sequence[str] = (), storage: str = 'm
                        executable='bag_record', node_name=name, parameters=tuple(params))
 
 
+def gs_process(port: int, url_file: str, sensor_stream: bool = False,
+               name: str = 'k11_gs') -> ProcessSpec:
+    """The ground station (``k11_gs gs_node``) on 127.0.0.1:``port``, writing its URL to
+    ``url_file``; ``sensor_stream``: it also reads every sample of /k11/sensors (for a
+    run paced near real time)."""
+    return ProcessSpec(label=name, kind='node', package='k11_gs', executable='gs_node',
+                       node_name=name, parameters=(('port', int(port)),
+                                                   ('url_file', os.path.abspath(url_file)),
+                                                   ('sensor_stream', bool(sensor_stream))))
+
+
 def with_process(graph: Graph, spec: ProcessSpec) -> Graph:
     """A new graph with ``spec`` appended."""
     return Graph(path=graph.path, args=dict(graph.args), processes=graph.processes + (spec,))

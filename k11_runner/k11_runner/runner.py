@@ -61,6 +61,7 @@ from .join import ROLE_TOPICS, JoinWait  # noqa: E402
 from .processes import (  # noqa: E402
     BAG_RECORDER,
     ORACLE,
+    gs_process,
     oracle_process,
     recorder_process,
     with_process,
@@ -379,6 +380,12 @@ def run(spec: RunSpec, stdout: Optional[IO[str]] = None,
             custom_data={'scenario': scenario.name, 'seed': scenario.seed,
                          'source': 'simulator'}, name=BAG_RECORDER))
 
+    gs_url_file = os.path.join(out, 'gs_url.txt')
+    if spec.gs and not spec.attach:   # the ground station (issue 28): not a participant
+        graph = with_process(graph, gs_process(spec.gs_port, gs_url_file,
+                                               sensor_stream=spec.real_time_factor <= 2.0))
+    gs_url_shown = not spec.gs
+
     import rclpy
 
     from k11_conversions.convert import time_to_seconds
@@ -433,6 +440,10 @@ def run(spec: RunSpec, stdout: Optional[IO[str]] = None,
         last_print = last_look = -math.inf
         while not end_reason:
             executor.spin_once(timeout_sec=0.05)
+            if not gs_url_shown and os.path.exists(gs_url_file):
+                gs_url_shown = True
+                with open(gs_url_file, encoding='utf-8') as handle:
+                    emit(f'  ground station: {handle.read().strip()}')
             truth, progress = recorder.truth, recorder.progress
             t_s = recorder.block_end_s
             wall = time.monotonic() - wall_start

@@ -139,6 +139,12 @@ class RunSpec:
     """Start no process: join a graph already running on the domain (e.g. started by
     ``ros2 launch k11_bringup loop.launch.yaml``) as its recorder, and end it as a run
     does. The spec must say what that graph is (loop or not, scenario, mission)."""
+    gs: bool = False
+    """Also start the ground station (k11_gs gs_node: a web page of the run on 127.0.0.1,
+    its URL with the session token printed and in ``<run folder>/gs_url.txt``). Not a sync
+    participant: it changes nothing in the run unless its controls are used."""
+    gs_port: int = 8011
+    """The ground station's TCP port (0: any free one)."""
     command: Tuple[str, ...] = field(default=(), compare=False)
     """The command line that made the spec (run_info.json); () = from Python."""
 
@@ -198,6 +204,9 @@ class RunSpec:
             if not valid_domain_id(self.domain_id):
                 raise SpecError('domain_id must be in 0-101 or 215-232 (ROS 2 on Linux), got '
                                 f'{self.domain_id}')
+        if isinstance(self.gs_port, bool) or not isinstance(self.gs_port, int) \
+                or not 0 <= self.gs_port <= 65535:
+            raise SpecError(f'gs_port must be a TCP port 0-65535, got {self.gs_port!r}')
         for name in ('scenario', 'mission', 'out', 'graph', 'record'):
             value = getattr(self, name)
             if value is not None and not isinstance(value, (str, os.PathLike)):
