@@ -8,6 +8,6 @@ k11_gs:
     push_hz: 10.0
     sensor_stream: false
     stale_after_s: 3.0
-    max_manual_speed_m_s: 0.3
-    max_manual_turn_rad_s: 0.5
+    max_manual_speed_m_s: 0.25
+    max_manual_turn_rad_s: 0.3
     deadman_timeout_s: 0.3

@@ -120,8 +120,8 @@ class DriveLimits:
     """The manual-drive envelope: what the page may ask, checked before anything moves
     (the simulator's or the bridge's command safety still applies after the mux)."""
 
-    max_speed_m_s: float = 0.3
-    max_turn_rad_s: float = 0.5
+    max_speed_m_s: float = 0.25
+    max_turn_rad_s: float = 0.3
 
     def __post_init__(self) -> None:
         for name in ('max_speed_m_s', 'max_turn_rad_s'):

@@ -73,9 +73,9 @@ PARAMETERS = (
           'once-per-block /k11/sensors_batch: for real-time runs, the rover and bags'),
     Param('stale_after_s', 3.0, 'Wall seconds without a message before a stream is shown '
           'stale', (0.5, 600.0)),
-    Param('max_manual_speed_m_s', 0.3, 'Largest forward speed manual drive may ask, m/s',
+    Param('max_manual_speed_m_s', 0.25, 'Largest forward speed manual drive may ask, m/s',
           (0.01, 1.6)),
-    Param('max_manual_turn_rad_s', 0.5, 'Largest yaw rate manual drive may ask, rad/s',
+    Param('max_manual_turn_rad_s', 0.3, 'Largest yaw rate manual drive may ask, rad/s',
           (0.01, 3.0)),
     Param('deadman_timeout_s', 0.3, "Wall seconds without the page's 'hold' before manual "
           'drive stops', (0.05, MAX_DEADMAN_TIMEOUT_S)),
