@@ -29,6 +29,7 @@
             <topic>/parameter_events</topic>
             <topic>/clock</topic>
             <topic>/k11/diagnosis</topic>
+            <topic>/k11/manual_cmd</topic>
             <topic>/k11/mission_goals</topic>
             <topic>/k11/plan</topic>
             <topic>/k11/sensors</topic>
@@ -45,6 +46,7 @@
             <service>/k11_sim/set_parameters_atomically</service>
             <service>/k11/clear_faults</service>
             <service>/k11/inject_fault</service>
+            <service>/k11/sim/pause</service>
           </services>
         </profile>
         <profile ns="/" node="k11_lc">
@@ -72,6 +74,7 @@
             <topic>/parameter_events</topic>
             <topic>/clock</topic>
             <topic>/k11/diagnosis</topic>
+            <topic>/k11/manual_cmd</topic>
             <topic>/k11/mission_goals</topic>
             <topic>/k11/plan</topic>
             <topic>/k11/sensors</topic>
@@ -88,6 +91,7 @@
             <service>/k11_lc/set_parameters_atomically</service>
             <service>/k11/clear_faults</service>
             <service>/k11/inject_fault</service>
+            <service>/k11/sim/pause</service>
           </services>
         </profile>
       </profiles>
@@ -126,6 +130,7 @@
             <service>/k11_sim/set_parameters_atomically</service>
             <service>/k11/clear_faults</service>
             <service>/k11/inject_fault</service>
+            <service>/k11/sim/pause</service>
           </services>
         </profile>
       </profiles>
@@ -145,6 +150,7 @@
             <topic>/parameter_events</topic>
             <topic>/clock</topic>
             <topic>/k11/diagnosis</topic>
+            <topic>/k11/manual_cmd</topic>
             <topic>/k11/mission_goals</topic>
             <topic>/k11/plan</topic>
             <topic>/k11/sensors</topic>
@@ -397,6 +403,44 @@
             <service>/k11_hw_bridge/set_parameters_atomically</service>
             <service>/k11/clear_faults</service>
             <service>/k11/inject_fault</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <enclave path="/k11/k11_gs">
+      <profiles>
+        <profile ns="/" node="k11_gs">
+          <topics publish="ALLOW">
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+            <topic>/k11/manual_cmd</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/parameter_events</topic>
+            <topic>/clock</topic>
+            <topic>/k11/diagnosis</topic>
+            <topic>/k11/ground_truth</topic>
+            <topic>/k11/mission_goals</topic>
+            <topic>/k11/mission_progress</topic>
+            <topic>/k11/plan</topic>
+            <topic>/k11/prognosis</topic>
+            <topic>/k11/sensors</topic>
+            <topic>/k11/sensors_batch</topic>
+            <topic>/k11/std/odom</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>/k11_gs/describe_parameters</service>
+            <service>/k11_gs/get_parameter_types</service>
+            <service>/k11_gs/get_parameters</service>
+            <service>/k11_gs/get_type_description</service>
+            <service>/k11_gs/list_parameters</service>
+            <service>/k11_gs/set_parameters</service>
+            <service>/k11_gs/set_parameters_atomically</service>
+          </services>
+          <services request="ALLOW">
+            <service>/k11/clear_faults</service>
+            <service>/k11/inject_fault</service>
+            <service>/k11/sim/pause</service>
           </services>
         </profile>
       </profiles>

@@ -19,6 +19,7 @@ enclave              nodes (topic-map roles)        process
 ``/k11/k11_recorder`` the mission runner            ``python -m k11_runner`` (attach)
 ``/k11/k11_bag_recorder`` the bag recorder          ``k11_bags bag_record``
 ``/k11/k11_hw_bridge`` the CAN bridge               ``k11_hw bridge_node``
+``/k11/k11_gs``       the ground station             ``k11_gs gs_node``
 ==================== ============================== ==================================
 
 ROS names become DDS topic names as ``rmw`` makes them: topic ``/k11/plan`` is
@@ -71,6 +72,7 @@ ENCLAVES: Tuple[Enclave, ...] = (
     Enclave('/k11/k11_bag_recorder', (('k11_bag_recorder', 'bag_recorder'),),
             'k11_bags bag_record'),
     Enclave('/k11/k11_hw_bridge', (('k11_hw_bridge', 'bridge'),), 'k11_hw bridge_node'),
+    Enclave('/k11/k11_gs', (('k11_gs', 'gs'),), 'k11_gs gs_node'),
 )
 """Every enclave of the project (the module docstring's table). A node name may end in
 ``*`` (``k11_dx*``: ``k11_dx``, ``k11_dx_2``, ...; the runner's ``k11_mission_runner_<ms>

@@ -1,7 +1,7 @@
 """The topic map as data (k11_conversions.topic_map) is what the nodes do: in a real run
-of the loop with a second diagnoser, the oracle and the bag recorder, every node
-publishes, subscribes and serves only what its role's row gives it. The runner's watch
-for strangers and the SROS2 permissions are made from those rows (issue 22)."""
+of the loop with a second diagnoser, the oracle, the bag recorder and the ground station,
+every node publishes, subscribes and serves only what its role's row gives it. The
+runner's watch for strangers and the SROS2 permissions are made from those rows (issue 22)."""
 import subprocess
 import sys
 
@@ -15,7 +15,7 @@ from k11_runner.watch import runner_stamp
 pytestmark = pytest.mark.graph
 ROLE_OF = {'k11_sim': 'sim', 'k11_lc': 'lc', 'k11_dx': 'dx', 'k11_dx_2': 'dx',
            'k11_px': 'px', 'k11_dm': 'dm', 'k11_dx_oracle': 'oracle',
-           'k11_bag_recorder': 'bag_recorder'}
+           'k11_bag_recorder': 'bag_recorder', 'k11_gs': 'gs'}
 EVERY_NODE_PUBLISHES = {'/rosout', '/parameter_events'}
 EVERY_NODE_SUBSCRIBES = {'/parameter_events'}
 
@@ -26,7 +26,8 @@ def test_every_node_of_a_run_keeps_to_its_row_of_the_topic_map(tmp_path, ros_dom
     run = subprocess.Popen(
         [sys.executable, '-m', 'k11_runner', '--quiet', '--max-sim-time', '2000',
          '--dx', 'k11_dx', 'qed_node', '--dx', 'k11_dx', 'mmae_node',
-         '--oracle-diagnosis', '0.25', '--record', '--out', str(tmp_path / 'run'),
+         '--oracle-diagnosis', '0.25', '--record', '--gs', '--gs-port', '0',
+         '--out', str(tmp_path / 'run'),
          '--domain-id', str(ros_domain_id), '--wall-timeout', '300'],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=str(tmp_path))
     try:

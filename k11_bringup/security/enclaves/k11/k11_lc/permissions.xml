@@ -46,6 +46,7 @@
             <topic>rq/k11_lc/set_parameters_atomicallyRequest</topic>
             <topic>rt/clock</topic>
             <topic>rt/k11/diagnosis</topic>
+            <topic>rt/k11/manual_cmd</topic>
             <topic>rt/k11/mission_goals</topic>
             <topic>rt/k11/plan</topic>
             <topic>rt/k11/sensors</topic>

@@ -21,6 +21,7 @@
             <topic>ros_discovery_info</topic>
             <topic>rr/k11/clear_faultsReply</topic>
             <topic>rr/k11/inject_faultReply</topic>
+            <topic>rr/k11/sim/pauseReply</topic>
             <topic>rr/k11_sim/describe_parametersReply</topic>
             <topic>rr/k11_sim/get_parameter_typesReply</topic>
             <topic>rr/k11_sim/get_parametersReply</topic>
@@ -49,6 +50,7 @@
             <topic>ros_discovery_info</topic>
             <topic>rq/k11/clear_faultsRequest</topic>
             <topic>rq/k11/inject_faultRequest</topic>
+            <topic>rq/k11/sim/pauseRequest</topic>
             <topic>rq/k11_sim/describe_parametersRequest</topic>
             <topic>rq/k11_sim/get_parameter_typesRequest</topic>
             <topic>rq/k11_sim/get_parametersRequest</topic>

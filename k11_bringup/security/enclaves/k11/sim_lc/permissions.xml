@@ -21,6 +21,7 @@
             <topic>ros_discovery_info</topic>
             <topic>rr/k11/clear_faultsReply</topic>
             <topic>rr/k11/inject_faultReply</topic>
+            <topic>rr/k11/sim/pauseReply</topic>
             <topic>rr/k11_lc/describe_parametersReply</topic>
             <topic>rr/k11_lc/get_parameter_typesReply</topic>
             <topic>rr/k11_lc/get_parametersReply</topic>
@@ -60,6 +61,7 @@
             <topic>ros_discovery_info</topic>
             <topic>rq/k11/clear_faultsRequest</topic>
             <topic>rq/k11/inject_faultRequest</topic>
+            <topic>rq/k11/sim/pauseRequest</topic>
             <topic>rq/k11_lc/describe_parametersRequest</topic>
             <topic>rq/k11_lc/get_parameter_typesRequest</topic>
             <topic>rq/k11_lc/get_parametersRequest</topic>
@@ -76,6 +78,7 @@
             <topic>rq/k11_sim/set_parameters_atomicallyRequest</topic>
             <topic>rt/clock</topic>
             <topic>rt/k11/diagnosis</topic>
+            <topic>rt/k11/manual_cmd</topic>
             <topic>rt/k11/mission_goals</topic>
             <topic>rt/k11/plan</topic>
             <topic>rt/k11/sensors</topic>

@@ -1,0 +1,67 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- /k11/k11_gs: k11_gs gs_node. Generated from the topic map
+     (k11_conversions.topic_map, tools/sros2_enclaves.py): do not edit. -->
+<dds xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" xsi:noNamespaceSchemaLocation="http://www.omg.org/spec/DDS-SECURITY/20170901/omg_shared_ca_permissions.xsd">
+  <permissions>
+    <grant name="/k11/k11_gs">
+      <subject_name>CN=/k11/k11_gs</subject_name>
+      <validity>
+        <not_before>2025-01-01T00:00:00</not_before>
+        <not_after>2035-01-01T00:00:00</not_after>
+      </validity>
+      <allow_rule>
+        <domains>
+          <id_range>
+            <min>0</min>
+            <max>232</max>
+          </id_range>
+        </domains>
+        <publish>
+          <topics>
+            <topic>ros_discovery_info</topic>
+            <topic>rq/k11/clear_faultsRequest</topic>
+            <topic>rq/k11/inject_faultRequest</topic>
+            <topic>rq/k11/sim/pauseRequest</topic>
+            <topic>rr/k11_gs/describe_parametersReply</topic>
+            <topic>rr/k11_gs/get_parameter_typesReply</topic>
+            <topic>rr/k11_gs/get_parametersReply</topic>
+            <topic>rr/k11_gs/get_type_descriptionReply</topic>
+            <topic>rr/k11_gs/list_parametersReply</topic>
+            <topic>rr/k11_gs/set_parametersReply</topic>
+            <topic>rr/k11_gs/set_parameters_atomicallyReply</topic>
+            <topic>rt/k11/manual_cmd</topic>
+            <topic>rt/parameter_events</topic>
+            <topic>rt/rosout</topic>
+          </topics>
+        </publish>
+        <subscribe>
+          <topics>
+            <topic>ros_discovery_info</topic>
+            <topic>rq/k11_gs/describe_parametersRequest</topic>
+            <topic>rq/k11_gs/get_parameter_typesRequest</topic>
+            <topic>rq/k11_gs/get_parametersRequest</topic>
+            <topic>rq/k11_gs/get_type_descriptionRequest</topic>
+            <topic>rq/k11_gs/list_parametersRequest</topic>
+            <topic>rq/k11_gs/set_parametersRequest</topic>
+            <topic>rq/k11_gs/set_parameters_atomicallyRequest</topic>
+            <topic>rr/k11/clear_faultsReply</topic>
+            <topic>rr/k11/inject_faultReply</topic>
+            <topic>rr/k11/sim/pauseReply</topic>
+            <topic>rt/clock</topic>
+            <topic>rt/k11/diagnosis</topic>
+            <topic>rt/k11/ground_truth</topic>
+            <topic>rt/k11/mission_goals</topic>
+            <topic>rt/k11/mission_progress</topic>
+            <topic>rt/k11/plan</topic>
+            <topic>rt/k11/prognosis</topic>
+            <topic>rt/k11/sensors</topic>
+            <topic>rt/k11/sensors_batch</topic>
+            <topic>rt/k11/std/odom</topic>
+            <topic>rt/parameter_events</topic>
+          </topics>
+        </subscribe>
+      </allow_rule>
+      <default>DENY</default>
+    </grant>
+  </permissions>
+</dds>
