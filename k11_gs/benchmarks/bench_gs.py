@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -27,26 +28,62 @@ import time
 from typing import Any, Dict, List, Optional
 
 
-def page_client(url_file: str, stop: threading.Event, counts: Dict[str, int]) -> None:
-    """One WebSocket client on the page's socket, reading every state pushed."""
+def gs_pid(url_file: str) -> Optional[int]:
+    """The pid of the gs_node writing ``url_file`` (its command line names the file)."""
+    for name in os.listdir('/proc'):
+        if not name.isdigit():
+            continue
+        try:
+            with open(f'/proc/{name}/cmdline', 'rb') as handle:
+                cmd = handle.read().split(b'\0')
+        except OSError:
+            continue
+        if any(b'gs_node' in w for w in cmd) and any(url_file.encode() in w for w in cmd):
+            return int(name)
+    return None
+
+
+def cpu_s(pid: int) -> Optional[float]:
+    """utime + stime of a process, s."""
+    try:
+        with open(f'/proc/{pid}/stat', encoding='utf-8') as handle:
+            fields = handle.read().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def page_client(url_file: str, stop: threading.Event, counts: Dict[str, Any]) -> None:
+    """One WebSocket client on the page's socket, reading every state pushed; samples the
+    node's CPU once a second from when it serves (its start-up left out)."""
     from websockets.sync.client import connect
     while not os.path.exists(url_file) and not stop.is_set():
         time.sleep(0.1)
     if stop.is_set():
         return
+    pid = gs_pid(url_file)
     url = open(url_file, encoding='utf-8').read().strip()
     base, token = url.split('/?token=')
     try:
         with connect(base.replace('http://', 'ws://') + '/ws?token=' + token,
                      max_size=None) as ws:
+            first = (time.monotonic(), cpu_s(pid)) if pid else None
+            last_look = time.monotonic()
             while not stop.is_set():
                 try:
                     ws.recv(timeout=1.0)
                     counts['states'] += 1
                 except TimeoutError:
                     continue
-    except OSError:
-        pass   # the run ended: the server went
+                now = time.monotonic()
+                if first and first[1] is not None and now - last_look >= 1.0:
+                    last_look = now
+                    used = cpu_s(pid)
+                    if used is not None and now > first[0]:
+                        counts['steady'] = (used - first[1]) / (now - first[0])
+                        counts['steady_states_hz'] = counts['states'] / (now - first[0])
+    except (OSError, Exception):   # noqa: BLE001 (the run ended: the server went)
+        pass
 
 
 def one_run(gs: bool, args: argparse.Namespace, n: int) -> Dict[str, Any]:
@@ -58,7 +95,7 @@ def one_run(gs: bool, args: argparse.Namespace, n: int) -> Dict[str, Any]:
     if gs:
         cmd += ['--gs', '--gs-port', '0']
     stop = threading.Event()
-    counts = {'states': 0}
+    counts: Dict[str, Any] = {'states': 0}
     client = None
     if gs:
         client = threading.Thread(target=page_client, daemon=True,
@@ -83,7 +120,8 @@ def one_run(gs: bool, args: argparse.Namespace, n: int) -> Dict[str, Any]:
         row['gs_cpu_s'] = cpu
         row['gs_cpu_per_wall_s'] = None if cpu is None else cpu / info['wall_time_s']
         row['states_received'] = counts['states']
-        row['push_hz_seen'] = counts['states'] / info['wall_time_s']
+        row['gs_steady_cpu_per_wall_s'] = counts.get('steady')
+        row['push_hz_seen'] = counts.get('steady_states_hz')
     return row
 
 
@@ -104,17 +142,22 @@ def main(argv: Optional[List[str]] = None) -> int:
         for gs in (False, True):
             row = one_run(gs, args, len(rows))
             rows.append(row)
-            extra = (f"  gs CPU {row['gs_cpu_per_wall_s']:.3f} s/s, {row['states_received']} "
-                     f"states ({row['push_hz_seen']:.1f} Hz)" if gs else '')
+            extra = (f"  gs CPU {row['gs_cpu_per_wall_s']:.3f} s/s over the run, "
+                     f"{row['gs_steady_cpu_per_wall_s'] or math.nan:.3f} s/s serving; "
+                     f"{row['states_received']} states ({row['push_hz_seen'] or math.nan:.1f} "
+                     'Hz)' if gs else '')
             print(f"run {len(rows)}: {'with' if gs else 'without'} gs: "
                   f"{row['sim_time_s']:g} s in {row['wall_time_s']:.1f} s wall, "
                   f"RTF {row['rtf']:.1f}x{extra}", flush=True)
     without = [r['rtf'] for r in rows if not r['gs']]
     with_gs = [r['rtf'] for r in rows if r['gs']]
     cpu = [r['gs_cpu_per_wall_s'] for r in rows if r['gs'] and r['gs_cpu_per_wall_s']]
+    steady = [r['gs_steady_cpu_per_wall_s'] for r in rows
+              if r['gs'] and r['gs_steady_cpu_per_wall_s']]
     pairs = [(a['rtf'] - b['rtf']) / a['rtf'] for a, b in zip(rows[::2], rows[1::2])]
     print(f'RTF without gs: {span(without)}x; with gs: {span(with_gs)}x; paired cost '
-          f'{span([100 * c for c in pairs])} %; gs CPU per wall second {span(cpu)} s')
+          f'{span([100 * c for c in pairs])} %; gs CPU per wall second {span(cpu)} s over '
+          f'the run, {span(steady)} s serving')
     if args.json:
         with open(args.json, 'w', encoding='utf-8') as handle:
             json.dump(rows, handle, indent=2)

@@ -87,6 +87,7 @@ PARAMETERS = (
 SOURCES_BY_NODE = (('k11_sim', 'simulator'), ('k11_hw_bridge', 'hardware'),
                    ('k11_bag_replay', 'bag'))
 DRIVE_PERIOD_S = 0.05
+SENSOR_PERIOD_S = 0.05
 STATE_NAMES = {0: 'IDLE', 1: 'DRIVING', 2: 'COMPLETE', 3: 'STALE', 4: 'STOPPED'}
 
 
@@ -146,6 +147,11 @@ class GsNode(Node):
         self._pause = self.create_client(SetBool, topics.SIM_PAUSE)
         # Wall-clock timers (this node does not use simulated time).
         self.create_timer(DRIVE_PERIOD_S, self._on_drive_timer)
+        # Sensor messages are kept, not converted, on arrival (the newest replaces the
+        # last); this timer converts the newest one at 20 Hz of wall time at most.
+        self._latest_batch: Optional[SensorsBatch] = None
+        self._latest_sensors: Optional[Sensors] = None
+        self.create_timer(SENSOR_PERIOD_S, self._on_sensor_timer)
         self.create_timer(1.0, self._on_graph_timer)
 
         try:
@@ -179,21 +185,31 @@ class GsNode(Node):
                               reading.cell_temperature_degc, command)
 
     def _on_batch(self, msg: SensorsBatch) -> None:
-        try:
-            readings, commands = batch_msg_to_readings(msg)
-        except ValueError as exc:
-            self.get_logger().error(f'sensor batch refused: {exc}', throttle_duration_sec=5.0)
-            return
-        if readings:
-            self._sample(readings[-1], commands[-1])
+        self._latest_batch = msg
 
     def _on_sensors(self, msg: Sensors) -> None:
-        try:
-            reading = msg_to_sensors(msg)
-        except ValueError as exc:
-            self.get_logger().error(f'sensor sample refused: {exc}', throttle_duration_sec=5.0)
-            return
-        self._sample(reading, None)
+        self._latest_sensors = msg
+
+    def _on_sensor_timer(self) -> None:
+        batch, self._latest_batch = self._latest_batch, None
+        sample, self._latest_sensors = self._latest_sensors, None
+        if batch is not None:
+            try:
+                readings, commands = batch_msg_to_readings(batch)
+            except ValueError as exc:
+                self.get_logger().error(f'sensor batch refused: {exc}',
+                                        throttle_duration_sec=5.0)
+            else:
+                if readings:
+                    self._sample(readings[-1], commands[-1])
+        if sample is not None:
+            try:
+                reading = msg_to_sensors(sample)
+            except ValueError as exc:
+                self.get_logger().error(f'sensor sample refused: {exc}',
+                                        throttle_duration_sec=5.0)
+            else:
+                self._sample(reading, None)
 
     def _on_truth(self, msg: GroundTruth) -> None:
         self.state.on_truth(time.monotonic(), time_to_seconds(msg.header.stamp), msg.x_m,

@@ -151,14 +151,18 @@ def create_app(state: GsState, backend: ControlBackend, token: str, static_dir: 
         client = f'ws{counter["n"]}@{who(websocket)}'
         allowed = token_ok(token, websocket.query_params.get('token'))
         period = 1.0 / push_hz
+        heavy_every = max(1, int(round(push_hz)))
         await websocket.send_text(json.dumps({'type': 'hello', 'control': allowed,
                                               'client': client}))
 
         async def push() -> None:
+            # The latest values at push_hz; the histories (the bulk) once a second.
+            n = 0
             while True:
-                snap = state.snapshot(clock())
+                snap = state.snapshot(clock(), heavy=n % heavy_every == 0)
                 snap['type'] = 'state'
                 await websocket.send_text(json.dumps(snap))
+                n += 1
                 await asyncio.sleep(period)
 
         async def receive() -> None:

@@ -127,7 +127,7 @@ class GsState:
     """Everything the page shows; thread-safe (the ROS executor writes, the web server
     reads). Each ``on_*`` takes the already-converted values and the wall time."""
 
-    def __init__(self, limits: GsLimits = GsLimits(), path_capacity: int = 2000,
+    def __init__(self, limits: GsLimits = GsLimits(), path_capacity: int = 1000,
                  series_capacity: int = 600) -> None:
         self.limits = limits
         self._lock = threading.Lock()
@@ -374,8 +374,11 @@ class GsState:
                 out[stream] = round(age, 1) if age > self.limits.stale_after_s else None
         return out
 
-    def snapshot(self, wall_s: float, since_event: int = 0) -> Dict[str, Any]:
-        """The page's state as JSON-ready data (events after ``since_event`` only)."""
+    def snapshot(self, wall_s: float, since_event: int = 0, heavy: bool = True
+                 ) -> Dict[str, Any]:
+        """The page's state as JSON-ready data (events after ``since_event`` only).
+        ``heavy`` False leaves out the histories (paths, series: the bulk of the bytes;
+        the page keeps the last ones it got) and sends the last 50 events only."""
         with self._lock:
             plan = self.plans[-1] if self.plans else None
             reached = set(self.progress.get('reached_ids', []))
@@ -385,8 +388,9 @@ class GsState:
                           dropped=bool(plan) and g['id'] not in planned and g['id'] != 0
                           and (g['id'] in first_plan or not first_plan))
                      for g in self.goals]
-            return {
-                'wall_s': wall_s, 't_s': _num(self.t_s),
+            events = [e for e in self.events if e['seq'] > since_event]
+            out = {
+                'heavy': heavy, 'wall_s': wall_s, 't_s': _num(self.t_s),
                 'rate': _num(self._rate.rate(wall_s)),
                 'source': self.source, 'source_detail': self.source_detail,
                 'injection_allowed': self.injection_allowed, 'paused': self.paused,
@@ -398,9 +402,12 @@ class GsState:
                 'goals': goals, 'plan': plan, 'plans': list(self.plans),
                 'diagnoses': [self.diagnoses[k] for k in sorted(self.diagnoses)],
                 'prognosis': dict(self.prognosis),
-                'rul_series': {k: s.to_json() for k, s in sorted(self.rul_series.items())},
-                'true_path': self.true_path.to_json(), 'est_path': self.est_path.to_json(),
-                'battery_series': self.battery_series.to_json(),
-                'motor_series': self.motor_series.to_json(),
-                'events': [e for e in self.events if e['seq'] > since_event],
+                'events': events if heavy else events[-50:],
             }
+            if heavy:
+                out.update({
+                    'rul_series': {k: s.to_json() for k, s in sorted(self.rul_series.items())},
+                    'true_path': self.true_path.to_json(), 'est_path': self.est_path.to_json(),
+                    'battery_series': self.battery_series.to_json(),
+                    'motor_series': self.motor_series.to_json()})
+            return out

@@ -177,3 +177,26 @@ def test_controls_without_the_token_are_refused(browser, drive_graph, probe):  #
     # the browser logs the two refused fetches above (403) as console errors; nothing else
     assert [e for e in page.errors if '403 (Forbidden)' not in e] == [], page.errors
     page.close()
+
+
+def test_pause_and_resume_from_the_page(browser, drive_graph, probe):  # noqa: F811
+    url = drive_graph['url']
+    page = Page(browser, url)
+    page.page.wait_for_function("!document.getElementById('pause-btn').closest('fieldset')"
+                                '.disabled', timeout=10000)
+    page.page.click('#pause-btn')
+    page.page.wait_for_function(
+        "!document.getElementById('paused-pill').hidden", timeout=10000)
+    assert 'paused at' in page.text('#control-msg')
+    t1 = state(url)['t_s']
+    probe.spin_for(1.5)
+    t2 = state(url)['t_s']
+    assert t2 - t1 <= 0.1, f'simulated time went on while paused: {t1} -> {t2}'
+    page.page.click('#pause-btn')
+    page.page.wait_for_function(
+        "document.getElementById('paused-pill').hidden", timeout=10000)
+    probe.spin_for(1.5)
+    assert state(url)['t_s'] > t2 + 0.5, 'simulated time did not resume'
+    assert page.errors == [], page.errors
+    page.close()
+    assert 'pause: paused at' in drive_graph['sim'].output()

@@ -12,6 +12,9 @@
   let catalogueModes = [];
   let driveLimits = {max_speed_m_s: 0.3, max_turn_rad_s: 0.5};
   const held = new Set();
+  const HEAVY = ['true_path', 'est_path', 'battery_series', 'motor_series', 'rul_series'];
+  const histories = {true_path: [], est_path: [], battery_series: [], motor_series: [],
+    rul_series: {}};
   let driveTimer = null;
 
   const fmt = (v, digits = 2, unit = '') =>
@@ -42,6 +45,10 @@
         control = msg.control;
         setControl(control);
       } else if (msg.type === 'state') {
+        // The histories come once a second (heavy); in between, the last ones are kept.
+        for (const key of HEAVY) {
+          if (msg.heavy) histories[key] = msg[key]; else msg[key] = histories[key];
+        }
         last = msg;
         render(msg);
       } else if (msg.type === 'error') {
