@@ -17,17 +17,19 @@ The session token is made at start and logged in the page's URL (also written to
 """
 from __future__ import annotations
 
+import functools
 import ipaddress
 import math
 import os
 import threading
 import time
-from typing import Any, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 from ament_index_python.packages import get_package_share_directory
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from std_srvs.srv import SetBool
 
 from k11_conversions import topics
@@ -126,15 +128,20 @@ class GsNode(Node):
 
         quiet = quiet_subscription()
         latched = topics.LATCHED_READER_QOS
-        self.create_subscription(SensorsBatch, topics.SENSORS_BATCH, self._on_batch,
-                                 topics.BATCH_QOS, event_callbacks=quiet)
+        # The streams (as fast as the simulation runs) arrive serialized (raw): each one
+        # replaces the last, and only the newest is deserialized and converted, at
+        # SENSOR_PERIOD_S of wall time at most (decimation before any work).
+        self._latest: Dict[str, Any] = {}
+        streams = [(SensorsBatch, topics.SENSORS_BATCH, topics.BATCH_QOS, self._take_batch),
+                   (GroundTruth, topics.GROUND_TRUTH, topics.STREAM_QOS, self._take_truth),
+                   (Odometry, topics.STD_ODOM_ESTIMATE, topics.MIRROR_RELIABLE_QOS,
+                    self._take_odom)]
         if cfg['sensor_stream']:
-            self.create_subscription(Sensors, topics.SENSORS, self._on_sensors,
-                                     topics.STREAM_QOS, event_callbacks=quiet)
-        self.create_subscription(GroundTruth, topics.GROUND_TRUTH, self._on_truth,
-                                 topics.STREAM_QOS, event_callbacks=quiet)
-        self.create_subscription(Odometry, topics.STD_ODOM_ESTIMATE, self._on_odom,
-                                 topics.MIRROR_RELIABLE_QOS, event_callbacks=quiet)
+            streams.append((Sensors, topics.SENSORS, topics.STREAM_QOS, self._take_sensors))
+        self._streams = {topic: (msg_type, take) for msg_type, topic, _, take in streams}
+        for msg_type, topic, qos, _ in streams:
+            self.create_subscription(msg_type, topic, functools.partial(self._keep, topic),
+                                     qos, event_callbacks=quiet, raw=True)
         self.create_subscription(WaypointList, topics.MISSION_GOALS, self._on_goals, latched)
         self.create_subscription(WaypointList, topics.PLAN, self._on_plan, latched)
         self.create_subscription(Diagnosis, topics.DIAGNOSIS, self._on_diagnosis, latched)
@@ -147,11 +154,7 @@ class GsNode(Node):
         self._pause = self.create_client(SetBool, topics.SIM_PAUSE)
         # Wall-clock timers (this node does not use simulated time).
         self.create_timer(DRIVE_PERIOD_S, self._on_drive_timer)
-        # Sensor messages are kept, not converted, on arrival (the newest replaces the
-        # last); this timer converts the newest one at 20 Hz of wall time at most.
-        self._latest_batch: Optional[SensorsBatch] = None
-        self._latest_sensors: Optional[Sensors] = None
-        self.create_timer(SENSOR_PERIOD_S, self._on_sensor_timer)
+        self.create_timer(SENSOR_PERIOD_S, self._on_stream_timer)
         self.create_timer(1.0, self._on_graph_timer)
 
         try:
@@ -184,40 +187,34 @@ class GsNode(Node):
                               reading.motor_temperature_degc, reading.wheel_speed_rad_s,
                               reading.cell_temperature_degc, command)
 
-    def _on_batch(self, msg: SensorsBatch) -> None:
-        self._latest_batch = msg
+    def _keep(self, topic: str, data: bytes) -> None:
+        self._latest[topic] = data
 
-    def _on_sensors(self, msg: Sensors) -> None:
-        self._latest_sensors = msg
-
-    def _on_sensor_timer(self) -> None:
-        batch, self._latest_batch = self._latest_batch, None
-        sample, self._latest_sensors = self._latest_sensors, None
-        if batch is not None:
+    def _on_stream_timer(self) -> None:
+        latest, self._latest = self._latest, {}
+        for topic, data in latest.items():
+            msg_type, take = self._streams[topic]
             try:
-                readings, commands = batch_msg_to_readings(batch)
-            except ValueError as exc:
-                self.get_logger().error(f'sensor batch refused: {exc}',
+                take(deserialize_message(data, msg_type))
+            except ValueError as exc:   # a malformed message: refused, logged, not fatal
+                self.get_logger().error(f'{topic} message refused: {exc}',
                                         throttle_duration_sec=5.0)
-            else:
-                if readings:
-                    self._sample(readings[-1], commands[-1])
-        if sample is not None:
-            try:
-                reading = msg_to_sensors(sample)
-            except ValueError as exc:
-                self.get_logger().error(f'sensor sample refused: {exc}',
-                                        throttle_duration_sec=5.0)
-            else:
-                self._sample(reading, None)
 
-    def _on_truth(self, msg: GroundTruth) -> None:
+    def _take_batch(self, msg: SensorsBatch) -> None:
+        readings, commands = batch_msg_to_readings(msg)
+        if readings:
+            self._sample(readings[-1], commands[-1])
+
+    def _take_sensors(self, msg: Sensors) -> None:
+        self._sample(msg_to_sensors(msg), None)
+
+    def _take_truth(self, msg: GroundTruth) -> None:
         self.state.on_truth(time.monotonic(), time_to_seconds(msg.header.stamp), msg.x_m,
                             msg.y_m, msg.theta_rad, msg.v_m_s, msg.cell_soc,
                             msg.winding_temp_degc, msg.string_current_a,
                             [f.fault_id for f in msg.active_faults])
 
-    def _on_odom(self, msg: Odometry) -> None:
+    def _take_odom(self, msg: Odometry) -> None:
         x, y, heading = odometry_pose(msg)
         self.state.on_estimate(time.monotonic(), time_to_seconds(msg.header.stamp), x, y,
                                heading)
