@@ -77,6 +77,8 @@
     $('pause-btn').textContent = s.paused ? 'Resume' : 'Pause';
     $('pause-note').textContent = s.paused === null ? 'the simulator offers no pause here' : '';
     $('sim-controls').disabled = !control || s.paused === null;
+    $('fault-controls').disabled = !control || !s.injection_allowed;
+    $('fault-range').title = s.injection_allowed ? '' : 'no /k11/inject_fault server in this graph';
     const m = s.manual || {};
     $('manual-state').textContent = m.active
       ? `MANUAL: v ${fmt(m.v_m_s, 2)} m/s, turn ${fmt(m.omega_rad_s, 2)} rad/s`
