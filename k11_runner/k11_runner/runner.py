@@ -66,7 +66,9 @@ from .processes import (  # noqa: E402
     recorder_process,
     with_process,
 )
+from .progress import status_line  # noqa: E402
 from .rules import executed_plan  # noqa: E402
+from .runlog import RECORDER  # noqa: E402
 from .spec import ROLES, ResolvedRun, RunSpec, SpecError  # noqa: E402
 from .supervise import ProcessSupervisor, ProgressWatch  # noqa: E402
 from .watch import (  # noqa: E402
@@ -85,10 +87,10 @@ from .watch import (  # noqa: E402
 if TYPE_CHECKING:
     from .folder import RunFolder
 
-RECORDER = 'k11_recorder'
 EXIT_OK, EXIT_USAGE, EXIT_NODE_DIED, EXIT_HUNG, EXIT_WALL_TIMEOUT, EXIT_SAVE_FAILED = \
     0, 2, 3, 4, 5, 6
 EXIT_SIGNAL = {signal.SIGINT: 130, signal.SIGHUP: 130, signal.SIGTERM: 143}
+DRAIN_S = 40.0   # wall s the end waits for the others' last block (a re-plan: <= 30 s)
 DISCOVERY_WAIT_S = 3.5  # wall time to see an existing rover: Fast DDS may take one 3 s
 #                         participant-announcement period to show it
 # A PKG EXE decision maker added to a graph that lacks one is told the mission's time
@@ -301,12 +303,26 @@ def start_hold_text(strangers: GraphWatch) -> str:
 
 
 # -- the run -----------------------------------------------------------------------------
+def _in_process_engine() -> Callable[..., RunResult]:
+    """``k11_inprocess.run_in_process``, found at run time (k11_inprocess depends on this
+    package and on the nodes' packages: importing it here at build time would be a cycle);
+    SpecError when it is not installed."""
+    import importlib
+    try:
+        return importlib.import_module('k11_inprocess.engine').run_in_process
+    except ImportError as exc:
+        raise SpecError(f"engine 'inprocess': the package k11_inprocess is not installed "
+                        f'({exc})') from None
+
+
 def run(spec: RunSpec, stdout: Optional[IO[str]] = None,
         stderr: Optional[IO[str]] = None) -> RunResult:
     """Run ``spec`` through the graph; the header, progress lines and summary go to
     ``stdout`` (default sys.stdout), one-line problems to ``stderr`` (default sys.stderr).
     A bad spec or file, a busy domain or a run folder that cannot be made returns exit
     code 2 with nothing started. Call from the main thread (signal handlers)."""
+    if spec.engine == 'inprocess':
+        return _in_process_engine()(spec, stdout, stderr)
     out_stream = stdout if stdout is not None else sys.stdout
     err_stream = stderr if stderr is not None else sys.stderr
 
@@ -438,6 +454,7 @@ def run(spec: RunSpec, stdout: Optional[IO[str]] = None,
                              os.path.join(log_dir, f'{process.label}.log'),
                              process_env(process, env))
         last_print = last_look = -math.inf
+        drain_from: Optional[float] = None
         while not end_reason:
             executor.spin_once(timeout_sec=0.05)
             if not gs_url_shown and os.path.exists(gs_url_file):
@@ -465,8 +482,14 @@ def run(spec: RunSpec, stdout: Optional[IO[str]] = None,
                     strangers.see_own_graph(node.get_node_names_and_namespaces())
                 if recorder.hold_start and strangers.start_clear():
                     recorder.release_start()     # the domain is this run's: t = 0 may pass
-            if recorder.end_reason:
+            if recorder.end_reason and drain_from is None:
+                drain_from = wall
+            if recorder.end_reason and (recorder.drained() or wall - drain_from > DRAIN_S):
                 end_reason = recorder.end_reason
+                if not recorder.drained():
+                    problem(f'the run ended at t={recorder.block_end_s:g} s, but after '
+                            f'{DRAIN_S:g} s not every participant had acknowledged that block '
+                            '(the record may lack what they published while handling it)')
             elif stop_signal:
                 end_reason = f'interrupted ({signal.Signals(stop_signal[0]).name})'
                 exit_code = EXIT_SIGNAL.get(stop_signal[0], 130)
@@ -491,9 +514,8 @@ def run(spec: RunSpec, stdout: Optional[IO[str]] = None,
                 tt = time_to_seconds(truth.header.stamp)
                 planned = (len(executed_plan(recorder.plans[-1].ids, recorder.reached))
                            if has_dm and recorder.plans else len(order))
-                emit(f'  t={tt:8.0f} s ({tt / max(wall, 1e-9):5.0f}x)  pos=({truth.x_m:7.1f},'
-                     f'{truth.y_m:7.1f}) m  SOC {soc:5.1f} %  reached {len(recorder.reached)}/'
-                     f'{planned}  next w{progress.current_waypoint_id if progress else "?"}')
+                emit(status_line(tt, wall, truth.x_m, truth.y_m, soc, len(recorder.reached),
+                                 planned, progress.current_waypoint_id if progress else '?'))
     except KeyboardInterrupt:
         end_reason, exit_code = 'interrupted (SIGINT)', 130
     finally:
