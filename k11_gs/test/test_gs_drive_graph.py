@@ -192,6 +192,10 @@ def test_pause_and_resume_from_the_page(browser, drive_graph, probe):  # noqa: F
     probe.spin_for(1.5)
     t2 = state(url)['t_s']
     assert t2 - t1 <= 0.1, f'simulated time went on while paused: {t1} -> {t2}'
+    # a stream that stops is shown stale (stale_after_s: 3 s of wall time)
+    page.page.wait_for_function(
+        "!document.getElementById('stale').hidden && "
+        "document.getElementById('stale').textContent.includes('sensors')", timeout=10000)
     page.page.click('#pause-btn')
     page.page.wait_for_function(
         "document.getElementById('paused-pill').hidden", timeout=10000)
@@ -200,3 +204,20 @@ def test_pause_and_resume_from_the_page(browser, drive_graph, probe):  # noqa: F
     assert page.errors == [], page.errors
     page.close()
     assert 'pause: paused at' in drive_graph['sim'].output()
+
+
+def test_a_malformed_message_is_refused_and_the_node_keeps_serving(drive_graph, probe):
+    """A third party's SensorsBatch whose arrays do not match its count: one log line, the
+    node goes on (the page's state still advances)."""
+    pub = probe.node.create_publisher(SensorsBatch, topics.SENSORS_BATCH, topics.BATCH_QOS)
+    probe.spin_for(1.0)
+    bad = SensorsBatch(count=3)
+    for _ in range(3):
+        pub.publish(bad)
+        probe.spin_for(0.3)
+    t1 = state(drive_graph['url'])['t_s']
+    probe.spin_for(1.5)
+    assert state(drive_graph['url'])['t_s'] > t1
+    log = drive_graph['gs'].output()
+    assert '/k11/sensors_batch message refused' in log, log[-2000:]
+    assert drive_graph['gs'].proc.poll() is None

@@ -43,6 +43,11 @@ def test_injecting_a_parasitic_load_from_the_page_shows_qed_detecting_it(browser
     snap = wait_state(url, lambda s: s['plan'] is not None and s['t_s'] and s['t_s'] > 20
                       and s['diagnoses'], 180.0, 'the first plan and diagnosis')
     assert snap['source'] == 'simulator'
+    # the page updates at >= 5 Hz of wall time (the node pushes at 10 Hz)
+    seen = page.page.evaluate('window.k11StatesSeen')
+    page.page.wait_for_timeout(2000)
+    rate = (page.page.evaluate('window.k11StatesSeen') - seen) / 2.0
+    assert rate >= 5.0, f'the page got {rate:.1f} states per second'
     assert page.text('#mode') == 'control'
     assert 'qed' in page.text('#diagnoses') and 'NOMINAL' in page.text('#diagnoses')
     page.page.select_option('#fault-id', 'parasitic_load')

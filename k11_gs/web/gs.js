@@ -50,6 +50,7 @@
           if (msg.heavy) histories[key] = msg[key]; else msg[key] = histories[key];
         }
         last = msg;
+        window.k11StatesSeen = (window.k11StatesSeen || 0) + 1;   // read by the tests
         render(msg);
       } else if (msg.type === 'error') {
         message(msg.message, false);
