@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 import pytest
-from gs_browser import Page, browser, wait_for_url, wait_state  # noqa: F401
+from gs_browser import Page, browser, state, wait_for_url, wait_state  # noqa: F401
 
 pytestmark = pytest.mark.graph
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -52,6 +52,7 @@ def test_injecting_a_parasitic_load_from_the_page_shows_qed_detecting_it(browser
     assert 'qed' in page.text('#diagnoses') and 'NOMINAL' in page.text('#diagnoses')
     page.page.select_option('#fault-id', 'parasitic_load')
     page.page.fill('#magnitude', '0.1')
+    injected_at = state(url)['t_s']
     page.page.click('#inject-btn')
     page.page.wait_for_function(
         "document.getElementById('control-msg').textContent.startsWith('inject_fault: ')",
@@ -65,11 +66,12 @@ def test_injecting_a_parasitic_load_from_the_page_shows_qed_detecting_it(browser
     # the decision maker re-plans on the diagnosis; the page shows the plan history
     page.page.wait_for_function(
         "document.querySelectorAll('#plans tr').length >= 3", timeout=90000)
-    snap = wait_state(url, lambda s: len(s['prognosis'].get('events', [])) > 0, 60.0,
-                      'a prognosis')
+    snap = wait_state(url, lambda s: (s['prognosis'].get('t_s') or 0.0) > injected_at
+                      and len(s['prognosis'].get('events', [])) > 0, 90.0,
+                      'a prognosis after the injection')
     assert 'parasitic_load' in page.text('#diagnoses')
     assert 'parasitic_load' in page.text('#events')
-    page.page.wait_for_timeout(1500)
+    page.page.wait_for_timeout(2500)   # the histories come once a second
     os.makedirs(os.path.dirname(SCREENSHOT), exist_ok=True)
     page.page.screenshot(path=SCREENSHOT, full_page=True)
     assert page.errors == [], page.errors
