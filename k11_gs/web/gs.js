@@ -259,7 +259,7 @@
       '<table class="grid"><tr><th>event</th><th>RUL p5</th><th>p50</th><th>p95</th><th>P(within)</th></tr>';
     for (const e of p.events) {
       html += `<tr><td>${esc(e.event)}</td><td class="num">${fmt(e.rul_p05_s, 0)}</td>` +
-        `<td class="num">${e.rul_p50_s === null ? '`<td class="num">${e.rul_p50_s === null ? 'none' : fmt(e.rul_p50_s, 0)}</td>gt; horizon' : fmt(e.rul_p50_s, 0)}</td><td class="num">${fmt(e.rul_p95_s, 0)}</td>` +
+        `<td class="num">${e.rul_p50_s === null ? '&gt; horizon' : fmt(e.rul_p50_s, 0)}</td><td class="num">${fmt(e.rul_p95_s, 0)}</td>` +
         `<td class="num">${fmt(e.probability, 2)}</td></tr>`;
     }
     $('prognosis').innerHTML = html + '</table>';
