@@ -12,6 +12,7 @@
   <exec_depend>k11_msgs</exec_depend>
   <exec_depend>k11_conversions</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 

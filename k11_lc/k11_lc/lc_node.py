@@ -15,12 +15,23 @@ In the simulator's process (``k11_sim sim_lc``) the same node is handed each
 sample directly (``on_reading``) and returns the command, as rclcpp's
 intra-process delivery would; it then does not subscribe /k11/sensors, and
 publishes its streams only while someone subscribes to them.
+
+Manual drive (issue 28, :class:`ManualDrive`): in both modes the controller's command goes
+through a command mux (``k11_core.command_mux``, as ``twist_mux`` chooses) before it
+leaves the node: the controller (priority 10, never too old) and ``/k11/manual_cmd``
+(``geometry_msgs/Twist`` from the ground station's deadman; priority 100, 0.5 s of wall
+time after each). The command safety of the simulator or of the CAN bridge applies after
+it. With no manual command ever received, the controller's own command object goes on
+untouched: the records are unchanged bit for bit.
 """
 from __future__ import annotations
 
+import math
+import time
 from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 
 import numpy as np
+from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
@@ -35,6 +46,7 @@ from k11_conversions.mirrors import odometry_msg
 from k11_conversions.node_main import quiet_publisher, quiet_subscription, run_node
 from k11_conversions.params import Param, ParameterError, declare_parameters
 from k11_conversions.plans import msg_to_goals, msg_to_plan
+from k11_core.command_mux import CommandMux, MuxInput, twist_to_wheel_speeds
 from k11_core.diagnosis import DiagnosisBook, parse_diagnosers
 from k11_core.lc import CONTROLLER_CHOICES, FollowerParams, LocomotionController
 from k11_core.lc.outputs import OutputSchedule, apply_book
@@ -99,6 +111,49 @@ def lc_from_parameters(cfg: Dict[str, Any]) -> Tuple[LocomotionController, Diagn
     return lc, DiagnosisBook(parse_diagnosers(cfg['diagnosers']))
 
 
+MANUAL_TIMEOUT_S = 0.5
+"""Wall seconds a manual command keeps priority over the controller's (the mux)."""
+
+
+class ManualDrive:
+    """``/k11/manual_cmd`` ahead of the controller's command, through the mux (wall time:
+    the operator's clock). ``choose(command, stamp_s)`` is the command to send."""
+
+    CONTROLLER, MANUAL = 'k11_lc', 'manual'
+
+    def __init__(self, node: Node, track_m: float, wheel_radius_m: float) -> None:
+        self._node = node
+        self._geometry = (float(track_m), float(wheel_radius_m))
+        self.mux = CommandMux((MuxInput(self.CONTROLLER, 10),
+                               MuxInput(self.MANUAL, 100, MANUAL_TIMEOUT_S)))
+        self.seen = False
+        self._selected: Optional[str] = self.CONTROLLER
+        node.create_subscription(Twist, topics.MANUAL_CMD, self._on_manual, topics.COMMAND_QOS)
+
+    def _on_manual(self, msg: Twist) -> None:
+        v, w = float(msg.linear.x), float(msg.angular.z)
+        if not (math.isfinite(v) and math.isfinite(w)):
+            self._node.get_logger().warning(f'manual command refused: not finite ({v}, {w})',
+                                            throttle_duration_sec=2.0)
+            return
+        self.mux.offer(self.MANUAL, twist_to_wheel_speeds(v, w, *self._geometry),
+                       time.monotonic())
+        self.seen = True
+
+    def choose(self, command: np.ndarray, stamp_s: float) -> np.ndarray:
+        if not self.seen:
+            return command   # no manual command ever: the controller's, untouched
+        now = time.monotonic()
+        self.mux.offer(self.CONTROLLER, command, now)
+        name, chosen = self.mux.select(now)
+        if name != self._selected:
+            self._selected = name
+            self._node.get_logger().info(
+                f'command mux: {name} in force at t={stamp_s:.2f} s'
+                + (' (manual drive)' if name == self.MANUAL else ' (manual drive handed back)'))
+        return chosen
+
+
 class LcNode(Node):
     """``in_process``: driven by ``on_reading`` from the simulator's process instead
     of /k11/sensors; ``counter``: a k11_core.sync.PublicationCounter that counts
@@ -122,6 +177,8 @@ class LcNode(Node):
         """Messages received per input topic (the simulator's sync point checks them)."""
         self.input_listener = None
         """Called after each plan / diagnosis message (the simulator's process sets it)."""
+        rover = load_rover_parameters(cfg['rover_parameters_file'])
+        self.manual = ManualDrive(self, rover.rover_width_m, rover.wheel_radius_m)
 
         quiet = quiet_publisher()
         self._pub_cmd = self.create_publisher(WheelCommand, topics.WHEEL_CMD,
@@ -168,6 +225,7 @@ class LcNode(Node):
                                     throttle_duration_sec=2.0)
             return
         command, status = self.lc.step(reading, max(self._now_s(), reading.stamp_s))
+        command = self.manual.choose(command, reading.stamp_s)
         self._publish(command, status, reading.stamp_s)
 
     def on_reading(self, reading: SensorReading) -> np.ndarray:
@@ -176,6 +234,7 @@ class LcNode(Node):
         Time is the sample's stamp: in process the simulator is the clock.
         """
         command, status = self.lc.step(reading, reading.stamp_s)
+        command = self.manual.choose(command, reading.stamp_s)
         self._publish(command, status, reading.stamp_s)
         return command
 
