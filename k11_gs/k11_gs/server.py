@@ -123,26 +123,19 @@ def create_app(state: GsState, backend: ControlBackend, token: str, static_dir: 
         c = request.client
         return f'{c.host}:{c.port}' if c else '?'
 
-    @app.post('/api/inject')
-    async def inject(request: Request) -> JSONResponse:
-        body = await body_of(request)
-        return await asyncio.to_thread(control, 'inject_fault', body,
-                                       request.headers.get(TOKEN_HEADER), who(request),
-                                       backend.inject, validate_inject)
+    def control_route(path: str, action: str, apply: Any, validate: Any) -> None:
+        async def endpoint(request: Request) -> JSONResponse:
+            body = await body_of(request)
+            return await asyncio.to_thread(control, action, body,
+                                           request.headers.get(TOKEN_HEADER), who(request),
+                                           apply, validate)
+        app.add_api_route(path, endpoint, methods=['POST'], name=action)
 
-    @app.post('/api/clear')
-    async def clear(request: Request) -> JSONResponse:
-        body = await body_of(request)
-        return await asyncio.to_thread(control, 'clear_faults', body,
-                                       request.headers.get(TOKEN_HEADER), who(request),
-                                       backend.clear, validate_clear)
-
-    @app.post('/api/pause')
-    async def pause(request: Request) -> JSONResponse:
-        body = await body_of(request)
-        return await asyncio.to_thread(control, 'pause', body,
-                                       request.headers.get(TOKEN_HEADER), who(request),
-                                       backend.pause, validate_pause)
+    for path, action, apply, validate in (
+            ('/api/inject', 'inject_fault', backend.inject, validate_inject),
+            ('/api/clear', 'clear_faults', backend.clear, validate_clear),
+            ('/api/pause', 'pause', backend.pause, validate_pause)):
+        control_route(path, action, apply, validate)
 
     @app.websocket('/ws')
     async def ws(websocket: WebSocket) -> None:

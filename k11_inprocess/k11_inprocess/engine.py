@@ -49,7 +49,6 @@ import dataclasses
 import math
 import os
 import resource
-import sys
 import time
 from dataclasses import dataclass, field
 from typing import IO, Any, Callable, Dict, List, Optional, Sequence, Tuple
@@ -70,6 +69,7 @@ from k11_core.timing import PeriodicGate
 from k11_core.types import ARRAY_FIELDS
 from k11_core.wire import (
     bus_power,
+    recorder_yaw,
     through_stamp,
     time_or_nan,
     yaw_from_quaternion,
@@ -252,7 +252,7 @@ class SimLc:
             z, w = yaw_quaternion(pose.theta_rad)
             self.block.odometry.append((through_stamp(stamp), float(pose.x_m),
                                         float(pose.y_m), yaw_from_quaternion(0.0, 0.0, z, w),
-                                        2.0 * math.atan2(z, w)))
+                                        recorder_yaw(z, w)))
         if self.schedule.progress_due(status, stamp):
             progress = status.progress
             self.block.progress.append((int(self.lc.plan_id or 0),
@@ -719,20 +719,13 @@ def run_in_process(spec: Any, stdout: Optional[IO[str]] = None,
     from k11_runner.runner import (
         EXIT_OK,
         EXIT_USAGE,
-        PREFIX,
         RunResult,
         build_graph,
+        printers,
         save_results,
     )
     from k11_runner.spec import SpecError
-    out_stream = stdout if stdout is not None else sys.stdout
-    err_stream = stderr if stderr is not None else sys.stderr
-
-    def emit(line: str) -> None:
-        print(line, file=out_stream, flush=True)
-
-    def problem(text: str) -> None:
-        print(f'{PREFIX}: {text}', file=err_stream, flush=True)
+    emit, problem = printers(stdout, stderr)
 
     try:
         resolved = spec.resolve()

@@ -303,6 +303,22 @@ def start_hold_text(strangers: GraphWatch) -> str:
 
 
 # -- the run -----------------------------------------------------------------------------
+def printers(stdout: Optional[IO[str]] = None, stderr: Optional[IO[str]] = None
+             ) -> Tuple[Callable[[str], None], Callable[[str], None]]:
+    """(emit, problem) of a run: lines to ``stdout`` (default sys.stdout), one-line
+    problems prefixed with PREFIX to ``stderr`` (default sys.stderr), each flushed."""
+    out_stream = stdout if stdout is not None else sys.stdout
+    err_stream = stderr if stderr is not None else sys.stderr
+
+    def emit(line: str) -> None:
+        print(line, file=out_stream, flush=True)
+
+    def problem(text: str) -> None:
+        print(f'{PREFIX}: {text}', file=err_stream, flush=True)
+
+    return emit, problem
+
+
 def _in_process_engine() -> Callable[..., RunResult]:
     """``k11_inprocess.run_in_process``, found at run time (k11_inprocess depends on this
     package and on the nodes' packages: importing it here at build time would be a cycle);
@@ -323,15 +339,7 @@ def run(spec: RunSpec, stdout: Optional[IO[str]] = None,
     code 2 with nothing started. Call from the main thread (signal handlers)."""
     if spec.engine == 'inprocess':
         return _in_process_engine()(spec, stdout, stderr)
-    out_stream = stdout if stdout is not None else sys.stdout
-    err_stream = stderr if stderr is not None else sys.stderr
-
-    def emit(line: str) -> None:
-        print(line, file=out_stream, flush=True)
-
-    def problem(text: str) -> None:
-        print(f'{PREFIX}: {text}', file=err_stream, flush=True)
-
+    emit, problem = printers(stdout, stderr)
     try:
         resolved = spec.resolve()
         graph, participants = build_graph(resolved)
